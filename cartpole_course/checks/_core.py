@@ -1,0 +1,68 @@
+"""What every checker shares: calling the student's code, and failing helpfully."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["CheckFailed", "NotAttempted", "call_student", "passed", "compare_arrays"]
+
+
+class CheckFailed(AssertionError):
+    """A check did not pass. The message says what was expected, what came back, and a hint."""
+
+
+class NotAttempted(CheckFailed):
+    """The exercise's stub is still in place (it raised NotImplementedError)."""
+
+
+def call_student(fn, *args, exercise: str, **kwargs):
+    """Call the student's function; turn a stub or a crash into a readable failure."""
+    if not callable(fn):
+        raise CheckFailed(
+            f"Exercise {exercise}: expected a function, got {type(fn).__name__}. "
+            "Pass the function itself (no parentheses)."
+        )
+    try:
+        return fn(*args, **kwargs)
+    except NotImplementedError as exc:
+        raise NotAttempted(
+            f"Exercise {exercise} is not done yet: your function still raises "
+            f"NotImplementedError({exc}). Replace the `raise` line with your code."
+        ) from None
+    except CheckFailed:
+        raise
+    except Exception as exc:  # the student's code crashed: show it plainly
+        raise CheckFailed(
+            f"Exercise {exercise}: your function raised {type(exc).__name__}: {exc}"
+        ) from exc
+
+
+def passed(exercise: str, detail: str = "") -> str:
+    """Print and return the success message of a check."""
+    msg = f"✓ Exercise {exercise} passed." + (f" {detail}" if detail else "")
+    print(msg)
+    return msg
+
+
+def compare_arrays(got, expected, *, exercise: str, what: str, hint: str,
+                   rtol: float = 1e-6, atol: float = 1e-9) -> np.ndarray:
+    """Fail with a readable message unless ``got`` matches ``expected``."""
+    expected = np.asarray(expected, dtype=float)
+    try:
+        got_arr = np.asarray(got, dtype=float)
+    except (TypeError, ValueError):
+        raise CheckFailed(
+            f"Exercise {exercise}: {what} should be numbers, got {got!r}. Hint: {hint}"
+        ) from None
+    if got_arr.shape != expected.shape:
+        raise CheckFailed(
+            f"Exercise {exercise}: {what} should have shape {expected.shape}, "
+            f"got shape {got_arr.shape}. Hint: {hint}"
+        )
+    if not np.allclose(got_arr, expected, rtol=rtol, atol=atol):
+        with np.printoptions(precision=5, suppress=True):
+            raise CheckFailed(
+                f"Exercise {exercise}: {what} is not right.\n"
+                f"  expected: {expected}\n  got:      {got_arr}\nHint: {hint}"
+            )
+    return got_arr

@@ -1,0 +1,3 @@
+"""Checkers for the exercises of the eom chapter."""
+
+__all__ = []

@@ -1,0 +1,3 @@
+"""Checkers for the exercises of the linearisation chapter."""
+
+__all__ = []

@@ -1,0 +1,3 @@
+"""Checkers for the exercises of the lqr chapter."""
+
+__all__ = []
