@@ -33,12 +33,14 @@ def as_force(force, state_shape: tuple, name: str = "force") -> np.ndarray:
     if arr.ndim == len(batch) + 1 and arr.shape[-1] == 1:
         arr = arr[..., 0]  # accept (..., 1), the shape of a 1-input policy a = K s
     try:
-        np.broadcast_shapes(arr.shape, batch)
+        ok = np.broadcast_shapes(arr.shape, batch) == batch
     except ValueError:
+        ok = False
+    if not ok:
         raise ValueError(
             f"{name} must be a scalar or have the batch shape {batch} of the state, "
             f"got shape {arr.shape}"
-        ) from None
+        )
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got NaN or inf")
     return arr

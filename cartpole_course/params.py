@@ -13,7 +13,7 @@ INTEGRATORS = ("euler", "semi-implicit", "rk4")
 
 @dataclass(frozen=True)
 class CartPoleParams:
-    """Parameters of the cart-pole, with Gymnasium's ``CartPole-v1`` as the default.
+    r"""Parameters of the cart-pole, with Gymnasium's ``CartPole-v1`` as the default.
 
     Parameters
     ----------
