@@ -37,11 +37,13 @@ def call_student(fn, *args, exercise: str, **kwargs):
         ) from exc
 
 
-def passed(exercise: str, detail: str = "") -> str:
-    """Print and return the success message of a check."""
-    msg = f"✓ Exercise {exercise} passed." + (f" {detail}" if detail else "")
-    print(msg)
-    return msg
+def passed(exercise: str, detail: str = "") -> None:
+    """Print the success message of a check.
+
+    It returns None, so that a check cell shows the message once (printed), not
+    a second time as the cell's value.
+    """
+    print(f"✓ Exercise {exercise} passed." + (f" {detail}" if detail else ""))
 
 
 def compare_arrays(got, expected, *, exercise: str, what: str, hint: str,

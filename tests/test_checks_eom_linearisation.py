@@ -1,0 +1,232 @@
+"""The checkers of chapters 2 and 3 pass right answers and fail wrong ones helpfully.
+
+For every checker: a correct function passes, a plausible wrong one raises
+CheckFailed with a message saying what was expected and giving a hint, and the
+student stub (raising NotImplementedError) raises NotAttempted naming the
+exercise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+import sympy as sp
+
+from cartpole_course import checks, derivatives
+from cartpole_course.checks import CheckFailed, NotAttempted
+from cartpole_course.checks import eom as eom_checks
+from cartpole_course.checks import linearisation as lin_checks
+
+
+# --------------------------------------------------------------- right answers
+def euler_step(state, state_dot, dt):
+    return np.asarray(state, dtype=float) + dt * np.asarray(state_dot, dtype=float)
+
+
+def pole_kinetic_energy(x_dot, theta, theta_dot, m_p, ell):
+    v_x = x_dot + ell * sp.cos(theta) * theta_dot
+    v_y = -ell * sp.sin(theta) * theta_dot
+    return m_p * (v_x**2 + v_y**2) / 2 + m_p * (2 * ell) ** 2 / 12 * theta_dot**2 / 2
+
+
+def cartpole_derivatives(state, force, params):
+    s = np.asarray(state, dtype=float)
+    th, thd = s[..., 2], s[..., 3]
+    M = params.total_mass
+    zeta = (force + params.polemass_length * thd**2 * np.sin(th)) / M
+    thdd = (params.gravity * np.sin(th) - np.cos(th) * zeta) / (
+        params.length * (4 / 3 - params.mass_pole * np.cos(th) ** 2 / M))
+    xdd = zeta - params.polemass_length * thdd * np.cos(th) / M
+    return np.stack([s[..., 1], xdd, thd, thdd], axis=-1)
+
+
+def accelerations_from_lagrangian(L, x, theta, F, t, sign=1):
+    eqs = [sp.diff(L.diff(q.diff(t)), t) - L.diff(q) - Q for q, Q in ((x, sign * F), (theta, 0))]
+    sol = sp.solve(eqs, [x.diff(t, 2), theta.diff(t, 2)], dict=True)[0]
+    return sol[x.diff(t, 2)], sol[theta.diff(t, 2)]
+
+
+def dthetaddot_dtheta(params):
+    return params.gravity / (params.length * (4 / 3 - params.mass_pole / params.total_mass))
+
+
+def numerical_jacobians(fun, state_ref, force_ref, eps=1e-6):
+    s = np.asarray(state_ref, dtype=float)
+    A = np.column_stack([(np.asarray(fun(s + eps * e, force_ref)) - np.asarray(fun(s - eps * e, force_ref)))
+                         / (2 * eps) for e in np.eye(4)])
+    B = ((np.asarray(fun(s, force_ref + eps)) - np.asarray(fun(s, force_ref - eps))) / (2 * eps))[:, None]
+    return A, B
+
+
+def augmented_euler_system(f0, A, B, state_ref, dt):
+    Ts = np.eye(5)
+    Ts[:4, :4] += dt * A
+    Ts[:4, 4] = dt * (f0 - A @ state_ref)
+    Ta = np.zeros((5, 1))
+    Ta[:4] = dt * B
+    return Ts, Ta
+
+
+def zoh_discretize(A, B, dt):
+    n, m = B.shape
+    block = np.zeros((n + m, n + m))
+    block[:n, :n], block[:n, n:] = A, B
+    E = scipy.linalg.expm(block * dt)
+    return E[:n, :n], E[:n, n:]
+
+
+# --------------------------------------------------------------- wrong answers
+def wrong_euler_step(state, state_dot, dt):  # forgets the current state
+    return dt * np.asarray(state_dot, dtype=float)
+
+
+def wrong_fixed_dt_euler_step(state, state_dot, dt):  # ignores dt
+    return np.asarray(state) + 0.02 * np.asarray(state_dot)
+
+
+def wrong_pole_kinetic_energy(x_dot, theta, theta_dot, m_p, ell):  # no rotation about the centre of mass
+    return m_p * ((x_dot + ell * sp.cos(theta) * theta_dot) ** 2 + (ell * sp.sin(theta) * theta_dot) ** 2) / 2
+
+
+def wrong_cartpole_derivatives(state, force, params):  # point-mass pole: 1 instead of 4/3
+    s = np.asarray(state, dtype=float)
+    th, thd = s[..., 2], s[..., 3]
+    M = params.total_mass
+    zeta = (force + params.polemass_length * thd**2 * np.sin(th)) / M
+    thdd = (params.gravity * np.sin(th) - np.cos(th) * zeta) / (
+        params.length * (1.0 - params.mass_pole * np.cos(th) ** 2 / M))
+    xdd = zeta - params.polemass_length * thdd * np.cos(th) / M
+    return np.stack([s[..., 1], xdd, thd, thdd], axis=-1)
+
+
+def single_state_only_derivatives(state, force, params):  # indexes state[2]: breaks on batches
+    s = np.asarray(state, dtype=float)
+    return cartpole_derivatives(s, force, params) if s.ndim == 1 else cartpole_derivatives(s[0], 0.0, params)
+
+
+def wrong_accelerations(L, x, theta, F, t):  # force on the wrong side
+    return accelerations_from_lagrangian(L, x, theta, F, t, sign=-1)
+
+
+def wrong_dthetaddot_dtheta(params):  # the simple pendulum's g / ℓ
+    return params.gravity / params.length
+
+
+def constant_dthetaddot_dtheta(params):  # Gymnasium's number, hard-coded
+    return 15.775609756097564
+
+
+def transposed_jacobians(fun, state_ref, force_ref, eps=1e-6):
+    A, B = numerical_jacobians(fun, state_ref, force_ref, eps)
+    return A.T, B
+
+
+def wrong_augmented_euler_system(f0, A, B, state_ref, dt):  # forgets -A s_ref
+    Ts, Ta = augmented_euler_system(f0, A, B, state_ref, dt)
+    Ts[:4, 4] = dt * f0
+    return Ts, Ta
+
+
+def euler_instead_of_zoh(A, B, dt):
+    return np.eye(A.shape[0]) + dt * A, dt * B
+
+
+def _stub(message):
+    def stub(*args, **kwargs):
+        raise NotImplementedError(message)
+    return stub
+
+
+# (checker, exercise number, right answer, wrong answers, words the failure message must contain)
+CASES = [
+    (checks.euler_step, "2.1", euler_step, [wrong_euler_step, wrong_fixed_dt_euler_step], ["dt"]),
+    (checks.pole_kinetic_energy, "2.2", pole_kinetic_energy, [wrong_pole_kinetic_energy], ["rotation"]),
+    (checks.cartpole_derivatives, "2.3", cartpole_derivatives,
+     [wrong_cartpole_derivatives, single_state_only_derivatives], ["ζ"]),
+    (checks.accelerations_from_lagrangian, "2.4", accelerations_from_lagrangian, [wrong_accelerations],
+     ["Euler-Lagrange"]),
+    (checks.dthetaddot_dtheta, "3.1", dthetaddot_dtheta,
+     [wrong_dthetaddot_dtheta, constant_dthetaddot_dtheta], ["sin θ ≈ θ"]),
+    (checks.numerical_jacobians, "3.2", numerical_jacobians, [transposed_jacobians], ["column"]),
+    (checks.augmented_euler_system, "3.3", augmented_euler_system, [wrong_augmented_euler_system], ["s_ref"]),
+    (checks.zoh_discretize, "3.4", zoh_discretize, [euler_instead_of_zoh], ["expm"]),
+]
+IDS = [case[1] for case in CASES]
+
+
+def test_all_checkers_are_exported():
+    names = set(eom_checks.__all__) | set(lin_checks.__all__)
+    assert names == {c[0].__name__ for c in CASES}
+    for name in names:
+        assert callable(getattr(checks, name))
+
+
+@pytest.mark.parametrize("checker, exercise, right, wrongs, words", CASES, ids=IDS)
+def test_right_answer_passes(checker, exercise, right, wrongs, words, capsys):
+    msg = checker(right)
+    assert msg.startswith(f"✓ Exercise {exercise} passed.")
+    assert msg in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("checker, exercise, right, wrongs, words", CASES, ids=IDS)
+def test_wrong_answer_fails_with_a_useful_message(checker, exercise, right, wrongs, words):
+    for wrong in wrongs:
+        with pytest.raises(CheckFailed) as info:
+            checker(wrong)
+        assert not isinstance(info.value, NotAttempted)
+        text = str(info.value)
+        assert f"Exercise {exercise}" in text
+        assert "Hint" in text
+        for word in words:
+            assert word in text, f"{wrong.__name__}: {word!r} not in {text!r}"
+
+
+@pytest.mark.parametrize("checker, exercise, right, wrongs, words", CASES, ids=IDS)
+def test_stub_is_not_attempted(checker, exercise, right, wrongs, words):
+    with pytest.raises(NotAttempted, match=f"Exercise {exercise}"):
+        checker(_stub(f"Exercise {exercise}: write it"))
+
+
+def test_numeric_wrong_answers_show_expected_and_got():
+    with pytest.raises(CheckFailed, match=r"expected: .*\n\s+got: .*19\.6"):
+        checks.dthetaddot_dtheta(wrong_dthetaddot_dtheta)
+
+
+def test_crash_is_reported_as_a_failure():
+    def crashes(state, state_dot, dt):
+        return state["x"]
+
+    with pytest.raises(CheckFailed, match="Exercise 2.1: your function raised"):
+        checks.euler_step(crashes)
+
+
+def test_non_function_is_rejected():
+    with pytest.raises(CheckFailed, match="expected a function"):
+        checks.zoh_discretize(np.eye(2))
+
+
+def test_pole_energy_of_wrong_type():
+    with pytest.raises(CheckFailed, match="sympy expression"):
+        checks.pole_kinetic_energy(lambda *args: object())
+
+
+def test_lagrangian_answer_must_be_a_pair_without_second_derivatives():
+    with pytest.raises(CheckFailed, match="pair"):
+        checks.accelerations_from_lagrangian(lambda L, x, theta, F, t: L)
+
+    def leaves_second_derivative(L, x, theta, F, t):
+        return x.diff(t, 2), theta.diff(t, 2)
+
+    with pytest.raises(CheckFailed, match="second derivative"):
+        checks.accelerations_from_lagrangian(leaves_second_derivative)
+
+
+def test_right_derivatives_are_the_package_ones():
+    # the reference answer used above is itself right (guards the test data)
+    rng = np.random.default_rng(0)
+    s = rng.normal(size=(10, 4))
+    from cartpole_course import CartPoleParams
+
+    p = CartPoleParams.blog()
+    np.testing.assert_allclose(cartpole_derivatives(s, 1.0, p), derivatives(s, 1.0, p), rtol=1e-12)
