@@ -8,13 +8,15 @@ STAMP  := $(VENV)/.installed
 MATHJAX := book/_static/mathjax/tex-chtml.js
 JB_FLAGS := -W -n --keep-going
 
-.PHONY: help venv book exercises test unit notebooks browser lab bench clean distclean
+.PHONY: help venv book exercises chapter chromium test unit lab bench clean distclean
 
 help:
 	@echo "make book       build the HTML book into _build/html (executes every chapter)"
 	@echo "make test       every test: package, exercises, notebooks (nbval), book build, browser"
 	@echo "make exercises  generate student and solution notebooks from exercises/*.md"
 	@echo "make lab        open JupyterLab on the exercises"
+	@echo "make chapter CH=lqr  run one chapter on its own into _build/chapters/lqr.ipynb"
+	@echo "make unit       the fast tests only (no book, notebooks or browser)"
 	@echo "make bench      run the benchmarks in benchmarks/"
 
 venv: $(STAMP)
@@ -39,9 +41,31 @@ $(MATHJAX): package.json package-lock.json
 exercises: $(STAMP)
 	$(BIN)/python -m cartpole_course.exercisegen exercises
 
-book: $(STAMP) $(MATHJAX) exercises
+# jupyter-cache keys a chapter on its own cells only: when the package changes,
+# forget every executed chapter (and Sphinx's record of them) so that the book
+# shows what the package computes now.
+PKG_PY := $(filter-out cartpole_course/exercisegen.py cartpole_course/exectimes.py,\
+            $(shell find cartpole_course -name '*.py' 2> /dev/null))
+PKG_STAMP := _build/.package-stamp
+BOOK_OK := _build/.book-ok
+
+$(PKG_STAMP): $(PKG_PY)
+	rm -rf _build/.jupyter_cache _build/.doctrees _build/jupyter_execute
+	mkdir -p _build
+	touch $@
+
+# $(BOOK_OK) exists only after a build with no warning (tests/test_book.py checks it).
+book: $(STAMP) $(MATHJAX) exercises $(PKG_STAMP)
+	rm -f $(BOOK_OK)
 	$(BIN)/jupyter-book build . $(JB_FLAGS)
+	touch $(BOOK_OK)
 	$(BIN)/python -m cartpole_course.exectimes _build
+
+# One chapter on its own, executed into _build/chapters/<CH>.ipynb (cwd book/).
+CH ?= intro
+chapter: $(STAMP)
+	mkdir -p _build/chapters
+	$(BIN)/jupytext --to notebook --execute --output _build/chapters/$(CH).ipynb book/$(CH).md
 
 # Debian's chromium, for the browser test; installed when missing (CI runs as root).
 chromium:
@@ -56,7 +80,7 @@ test: $(STAMP) chromium book
 	$(BIN)/python -m pytest tests -q
 
 lab: $(STAMP) exercises
-	$(BIN)/jupyter lab exercises/student
+	$(BIN)/jupyter lab --ServerApp.root_dir=exercises
 
 bench: $(STAMP)
 	for f in benchmarks/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done

@@ -164,9 +164,8 @@ def test_all_checkers_are_exported():
 
 @pytest.mark.parametrize("checker, exercise, right, wrongs, words", CASES, ids=IDS)
 def test_right_answer_passes(checker, exercise, right, wrongs, words, capsys):
-    msg = checker(right)
-    assert msg.startswith(f"✓ Exercise {exercise} passed.")
-    assert msg in capsys.readouterr().out
+    assert checker(right) is None  # the message is printed once, not also returned
+    assert capsys.readouterr().out.startswith(f"✓ Exercise {exercise} passed.")
 
 
 @pytest.mark.parametrize("checker, exercise, right, wrongs, words", CASES, ids=IDS)
