@@ -1,0 +1,145 @@
+"""The checkers of chapter 4 pass a correct answer, fail a wrong one helpfully, and spot a stub."""
+
+import numpy as np
+import pytest
+
+from cartpole_course import checks
+from cartpole_course.checks import CheckFailed, NotAttempted
+from cartpole_course.checks import lqr as lqr_checks
+
+
+# ------------------------------------------------------------ correct answers
+def scalar_riccati_ok(a, b, r_s, r_a):
+    q, r = -r_s, -r_a
+    c = r * (1 - a * a) - q * b * b
+    p = (-c + np.sqrt(c * c + 4 * b * b * q * r)) / (2 * b * b)
+    return -p, -a * b * p / (r + b * b * p)
+
+
+def riccati_step_ok(V, Ts, Ta, Rs, Ra):
+    K = -np.linalg.solve(Ta.T @ V @ Ta + Ra, Ta.T @ V @ Ts)
+    return K, Rs + Ts.T @ V @ Ts + Ts.T @ V @ Ta @ K
+
+
+def finite_horizon_ok(Ts, Ta, Rs, Ra, horizon):
+    V = np.zeros_like(Rs)
+    for _ in range(horizon):
+        K, V = riccati_step_ok(V, Ts, Ta, Rs, Ra)
+    return K
+
+
+def tuned_weights_ok():
+    return np.diag([30.0, 1.0, 1.0, 1.0]), 1.0
+
+
+# --------------------------------------------------------------- wrong answers
+def scalar_riccati_cost_form(a, b, r_s, r_a):
+    v, k = scalar_riccati_ok(a, b, r_s, r_a)
+    return -v, k
+
+
+def scalar_riccati_wrong_gain(a, b, r_s, r_a):
+    v, k = scalar_riccati_ok(a, b, r_s, r_a)
+    return v, -k
+
+
+def riccati_step_no_feedback(V, Ts, Ta, Rs, Ra):
+    K, _ = riccati_step_ok(V, Ts, Ta, Rs, Ra)
+    return K, Rs + Ts.T @ V @ Ts
+
+
+def riccati_step_cost_sign(V, Ts, Ta, Rs, Ra):
+    K, V_new = riccati_step_ok(V, Ts, Ta, Rs, Ra)
+    return -K, V_new
+
+
+def finite_horizon_off_by_one(Ts, Ta, Rs, Ra, horizon):
+    return finite_horizon_ok(Ts, Ta, Rs, Ra, horizon + 1)
+
+
+def finite_horizon_drifting(Ts, Ta, Rs, Ra, horizon):
+    """Mixes V and V.T and never symmetrises: rounding errors grow over long horizons."""
+    V = np.zeros_like(Rs)
+    K = None
+    for _ in range(horizon):
+        VTa = V @ Ta
+        K = -np.linalg.solve(Ta.T @ VTa + Ra, VTa.T @ Ts)
+        V = Rs + Ts.T @ V @ Ts + Ts.T @ VTa @ K
+    return K
+
+
+def tuned_weights_default():
+    return np.eye(4), 1.0
+
+
+def tuned_weights_aggressive():
+    return np.diag([100.0, 0.1, 1.0, 0.1]), 0.1
+
+
+def stub(message):
+    def fn(*args, **kwargs):
+        raise NotImplementedError(message)
+    return fn
+
+
+CASES = [
+    ("scalar_riccati", "4.1", scalar_riccati_ok,
+     [(scalar_riccati_cost_form, "wrong sign"), (scalar_riccati_wrong_gain, "opposite sign")]),
+    ("riccati_step", "4.2", riccati_step_ok,
+     [(riccati_step_no_feedback, "V_new"), (riccati_step_cost_sign, "reward form a = K s")]),
+    ("finite_horizon", "4.3", finite_horizon_ok,
+     [(finite_horizon_off_by_one, "off-by-one"), (finite_horizon_drifting, "horizon 1000")]),
+    ("tuned_weights", "4.4", tuned_weights_ok,
+     [(tuned_weights_default, "too slow"), (tuned_weights_aggressive, "too much force")]),
+]
+
+
+def test_all_lists_the_checkers():
+    assert sorted(lqr_checks.__all__) == sorted(name for name, *_ in CASES)
+    for name, *_ in CASES:
+        assert getattr(checks, name) is getattr(lqr_checks, name)
+
+
+@pytest.mark.parametrize("name, ex, good, wrongs", CASES, ids=[c[0] for c in CASES])
+def test_correct_answer_passes(name, ex, good, wrongs, capsys):
+    msg = getattr(checks, name)(good)
+    assert msg.startswith(f"✓ Exercise {ex} passed.")
+    assert f"Exercise {ex} passed" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "name, ex, wrong, fragment",
+    [(name, ex, w, frag) for name, ex, _, wrongs in CASES for w, frag in wrongs],
+    ids=[f"{name}-{w.__name__}" for name, _, _, wrongs in CASES for w, _ in wrongs],
+)
+def test_wrong_answer_fails_with_a_useful_message(name, ex, wrong, fragment):
+    with pytest.raises(CheckFailed, match=f"Exercise {ex}") as info:
+        getattr(checks, name)(wrong)
+    assert not isinstance(info.value, NotAttempted)
+    assert fragment in str(info.value)
+    assert "Hint" in str(info.value)
+
+
+@pytest.mark.parametrize("name, ex, good, wrongs", CASES, ids=[c[0] for c in CASES])
+def test_stub_is_not_attempted(name, ex, good, wrongs):
+    with pytest.raises(NotAttempted, match=f"Exercise {ex}"):
+        getattr(checks, name)(stub(f"Exercise {ex}: write it"))
+
+
+def test_wrong_return_types_fail_readably():
+    with pytest.raises(CheckFailed, match="should return a pair"):
+        checks.scalar_riccati(lambda a, b, r_s, r_a: 1.0)
+    with pytest.raises(CheckFailed, match="shape"):
+        checks.riccati_step(lambda V, Ts, Ta, Rs, Ra: (np.zeros(3), V))
+    with pytest.raises(CheckFailed, match="cannot be used"):
+        checks.tuned_weights(lambda: (np.eye(3), 1.0))
+    with pytest.raises(CheckFailed, match="cannot be used"):
+        checks.tuned_weights(lambda: (-np.eye(4), 1.0))
+
+
+def test_tuning_spec_is_achievable_and_default_fails():
+    spec = lqr_checks.TUNING_SPEC
+    settle, peak, left = lqr_checks.evaluate_weights(*tuned_weights_ok())
+    assert not left and 0 < settle <= spec["max_settling_step"] and peak <= spec["max_force"]
+    settle, peak, left = lqr_checks.evaluate_weights(*tuned_weights_default())
+    assert settle > spec["max_settling_step"]
