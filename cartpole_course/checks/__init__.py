@@ -11,3 +11,5 @@ from ._core import CheckFailed, NotAttempted
 from .eom import *  # noqa: F401,F403  (chapter 2)
 from .linearisation import *  # noqa: F401,F403  (chapter 3)
 from .lqr import *  # noqa: F401,F403  (chapter 4)
+from .limits import *  # noqa: F401,F403  (chapter 5)
+from .swingup import *  # noqa: F401,F403  (chapter 6)

@@ -1,0 +1,3 @@
+"""Checkers for the exercises of the limits chapter."""
+
+__all__ = []

@@ -1,0 +1,3 @@
+"""Checkers for the exercises of the swingup chapter."""
+
+__all__ = []
