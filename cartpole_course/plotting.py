@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -396,4 +397,8 @@ def show_animation(anim, default_mode: str = "once"):
     _check_animation(anim)
     if default_mode not in ("once", "loop", "reflect"):
         raise ValueError(f"default_mode must be 'once', 'loop' or 'reflect', got {default_mode!r}")
-    return HTML(anim.to_jshtml(default_mode=default_mode))
+    html = anim.to_jshtml(default_mode=default_mode)
+    # matplotlib links Font Awesome 4 from a CDN; the book's theme bundles its
+    # own Font Awesome, and the book must load nothing from outside.
+    html = re.sub(r'<link rel="stylesheet"\s+href="https?://[^"]*">\s*', "", html)
+    return HTML(html)

@@ -89,6 +89,8 @@ def test_show_animation(rollout):
     anim = animate_cartpole(rollout.states[:4, 0], params=CartPoleParams.blog())
     html = show_animation(anim)
     assert isinstance(html, HTML) and "<script" in html.data
+    # the book loads nothing from outside: matplotlib's Font Awesome CDN link is gone
+    assert "http://" not in html.data and "https://" not in html.data
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,23 @@
+# Table of contents (sphinx-external-toc, jb-book format).
+# Chapters are numbered continuously across the parts (use_multitoc_numbering),
+# so the introduction is chapter 1, the equations of motion chapter 2, and so on;
+# the exercise numbers (Exercise 2.1, ...) follow these chapter numbers.
+format: jb-book
+root: book/index
+parts:
+  - caption: Introduction
+    numbered: true
+    chapters:
+      - file: book/intro
+  - caption: "Part I. The system"
+    numbered: true
+    chapters:
+      - file: book/eom
+      - file: book/linearisation
+  - caption: "Part II. Optimal control"
+    numbered: true
+    chapters:
+      - file: book/lqr
+  - caption: Back matter
+    chapters:
+      - file: book/references

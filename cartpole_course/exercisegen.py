@@ -1,0 +1,373 @@
+"""Write the student and solution notebooks from the exercise sources.
+
+Each exercise source, ``exercises/<name>.md``, is a MyST markdown notebook
+(jupytext) written once, with every solution between two markers inside a
+function body::
+
+    def kinetic_energy(...):
+        # BEGIN SOLUTION "Exercise 2.1: write the pole's kinetic energy"
+        ...solution lines...
+        # END SOLUTION
+
+``python -m cartpole_course.exercisegen exercises`` (``make exercises``) writes
+
+* ``exercises/student/<name>.ipynb``: each block replaced by
+  ``raise NotImplementedError("Exercise 2.1: ...")`` at the marker's
+  indentation, a first cell saying how to work the notebook, no outputs;
+* ``exercises/solutions/<name>.ipynb``: the markers removed, executed (kernel
+  ``python3``, in its own folder) and stored with its outputs, so that nbval can
+  compare a fresh run with them.
+
+A notebook is rewritten only when its inputs changed (the source, and for the
+solutions the package too). A student notebook that the student has edited is
+copied to ``<name>-yours-<time>.ipynb`` before it is replaced.
+
+Malformed markers (no message, nesting, a BEGIN without END or the reverse, a
+marker outside a function body) raise :class:`ExerciseSourceError`, which names
+the file and the line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import copy
+import hashlib
+import json
+import os
+import re
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import nbformat
+
+__all__ = [
+    "ExerciseSourceError", "SolutionBlock", "find_blocks", "make_student",
+    "make_solution", "stub_messages", "solution_lines", "read_source",
+    "execute_notebook", "kernel_env", "generate", "main",
+]
+
+_MARKER = re.compile(r"^(?P<indent>[ \t]*)#\s*(?P<kind>BEGIN|END)\s+SOLUTION\b(?P<rest>.*)$",
+                     re.IGNORECASE)
+_MESSAGE = re.compile(r'^\s+"(?P<msg>[^"]*)"\s*$')
+_PACKAGE = Path(__file__).resolve().parent
+_KIND_KEY = "cartpole_course"
+
+
+class ExerciseSourceError(ValueError):
+    """An exercise source is malformed; the message names the file and the line."""
+
+    def __init__(self, where: str, line: int | None, problem: str):
+        self.where, self.line, self.problem = where, line, problem
+        place = f"{where}:{line}" if line is not None else where
+        super().__init__(f"{place}: {problem}")
+
+
+@dataclass(frozen=True)
+class SolutionBlock:
+    """One solution block of a code cell; lines are 0-based indices into the cell."""
+
+    begin: int
+    end: int
+    indent: str
+    message: str
+
+
+def _check_in_functions(lines: list[str], blocks: list[SolutionBlock], fail) -> None:
+    """Fail unless each block's stub would sit inside a function body."""
+    out, stub_at = [], []
+    pos = 0
+    for b in blocks:
+        out += lines[pos:b.begin]
+        stub_at.append(len(out) + 1)  # 1-based line of the stub
+        out.append(f"{b.indent}raise NotImplementedError")
+        pos = b.end + 1
+    out += lines[pos:]
+    try:
+        ast.parse("\n".join(lines))
+    except SyntaxError:  # IPython magics, say: rely on the indentation check alone
+        return
+    try:
+        tree = ast.parse("\n".join(out))
+    except SyntaxError as exc:
+        fail(blocks[0].begin, f"replacing the solution blocks by stubs gives invalid Python ({exc.msg}); "
+                              "a block must hold whole statements of one function body")
+    bodies = [(node.lineno, node.end_lineno) for node in ast.walk(tree)
+              if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))]
+    for b, line in zip(blocks, stub_at):
+        if not any(lo < line <= hi for lo, hi in bodies):
+            fail(b.begin, "BEGIN SOLUTION outside a function body; put solution blocks "
+                          "inside functions so that the student's stub raises when called")
+
+
+def find_blocks(source: str, where: str = "<cell>", first_line: int | None = 1) -> list[SolutionBlock]:
+    """Find and validate the solution blocks of one code cell.
+
+    Parameters
+    ----------
+    source : str
+        The cell's code.
+    where : str
+        Named in error messages (the source file).
+    first_line : int or None
+        Line number of the cell's first line in that file (None if unknown).
+    """
+    def fail(i, problem):
+        line = None if first_line is None else first_line + i
+        raise ExerciseSourceError(where, line, problem)
+
+    lines = source.split("\n")
+    blocks, open_at, open_indent, open_msg = [], None, "", ""
+    for i, text in enumerate(lines):
+        m = _MARKER.match(text)
+        if m is None:
+            if open_at is not None and text.strip() and not text.startswith(open_indent):
+                fail(i, "a solution line is indented less than its BEGIN SOLUTION marker")
+            continue
+        kind, indent, rest = m["kind"].upper(), m["indent"], m["rest"]
+        if kind == "BEGIN":
+            if open_at is not None:
+                fail(i, f"BEGIN SOLUTION inside another solution block (opened on line "
+                        f"{'?' if first_line is None else first_line + open_at}); blocks cannot nest")
+            msg = _MESSAGE.match(rest)
+            if msg is None or not msg["msg"].strip():
+                fail(i, 'BEGIN SOLUTION needs a message in double quotes, e.g. '
+                        '# BEGIN SOLUTION "Exercise 2.1: write the kinetic energy"')
+            if not indent:
+                fail(i, "BEGIN SOLUTION outside a function body; put solution blocks "
+                        "inside functions so that the student's stub raises when called")
+            open_at, open_indent, open_msg = i, indent, msg["msg"].strip()
+        else:
+            if rest.strip():
+                fail(i, "unexpected text after END SOLUTION")
+            if open_at is None:
+                fail(i, "END SOLUTION without a BEGIN SOLUTION before it")
+            if indent != open_indent:
+                fail(i, "END SOLUTION is not at the indentation of its BEGIN SOLUTION")
+            if not any(t.strip() for t in lines[open_at + 1:i]):
+                fail(open_at, "empty solution block")
+            blocks.append(SolutionBlock(open_at, i, open_indent, open_msg))
+            open_at = None
+    if open_at is not None:
+        fail(open_at, "BEGIN SOLUTION without an END SOLUTION in the same cell")
+    if blocks:
+        _check_in_functions(lines, blocks, fail)
+    return blocks
+
+
+def _cell_lines(nb, text: str | None) -> list[int | None]:
+    """The file line of each cell's first source line, found in the raw text."""
+    out, pos = [], 0
+    for cell in nb.cells:
+        idx = text.find(cell.source, pos) if (text and cell.source) else -1
+        if idx < 0:
+            out.append(None)
+        else:
+            out.append(text.count("\n", 0, idx) + 1)
+            pos = idx + len(cell.source)
+    return out
+
+
+def _blocks_by_cell(nb, where: str, text: str | None = None):
+    starts = _cell_lines(nb, text)
+    for k, cell in enumerate(nb.cells):
+        if cell.cell_type == "code":
+            place = where if starts[k] is not None else f"{where} (code cell {k})"
+            yield k, find_blocks(cell.source, place, starts[k] if starts[k] is not None else 1)
+
+
+def _rewrite(nb, replace, where: str, text: str | None):
+    new = copy.deepcopy(nb)
+    for k, blocks in _blocks_by_cell(nb, where, text):
+        lines = nb.cells[k].source.split("\n")
+        for b in reversed(blocks):
+            lines[b.begin:b.end + 1] = replace(b, lines[b.begin + 1:b.end])
+        new.cells[k].source = "\n".join(lines)
+    for i, cell in enumerate(new.cells):
+        cell["id"] = f"cell-{i:03d}"
+        if cell.cell_type == "code":
+            cell.outputs, cell.execution_count = [], None
+    new.metadata.pop("jupytext", None)
+    new.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    new.nbformat, new.nbformat_minor = 4, 5
+    return new
+
+
+def make_student(nb, where: str = "<notebook>", text: str | None = None):
+    """The student version: each solution block becomes ``raise NotImplementedError(msg)``."""
+    return _rewrite(nb, lambda b, body: [f"{b.indent}raise NotImplementedError({json.dumps(b.message, ensure_ascii=False)})"],
+                    where, text)
+
+
+def make_solution(nb, where: str = "<notebook>", text: str | None = None):
+    """The solution version: the markers removed, the solution lines kept."""
+    return _rewrite(nb, lambda b, body: body, where, text)
+
+
+def stub_messages(nb, where: str = "<notebook>") -> list[str]:
+    """The message of every solution block, in order."""
+    return [b.message for _, blocks in _blocks_by_cell(nb, where) for b in blocks]
+
+
+def solution_lines(nb, where: str = "<notebook>") -> list[str]:
+    """The stripped, non-blank lines inside solution blocks."""
+    out = []
+    for k, blocks in _blocks_by_cell(nb, where):
+        lines = nb.cells[k].source.split("\n")
+        out += [t.strip() for b in blocks for t in lines[b.begin + 1:b.end] if t.strip()]
+    return out
+
+
+def read_source(path) -> tuple[nbformat.NotebookNode, str]:
+    """Read an exercise source (MyST markdown notebook): (notebook, raw text)."""
+    import jupytext
+
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    return jupytext.reads(text, fmt="md:myst"), text
+
+
+def execute_notebook(nb, cwd, timeout: int = 600):
+    """Run every cell (kernel ``python3``, working directory ``cwd``); raise on an error."""
+    from nbclient import NotebookClient
+
+    client = NotebookClient(nb, timeout=timeout, kernel_name="python3", allow_errors=False,
+                            resources={"metadata": {"path": str(cwd)}})
+    client.execute(env=kernel_env())
+    return nb
+
+
+def kernel_env() -> dict:
+    """The environment for a kernel: ours without MPLBACKEND, so figures display inline
+    as in Jupyter and in the book (tests set MPLBACKEND=Agg for themselves)."""
+    return {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
+
+
+def _student_intro(name: str) -> str:
+    return f"""# Exercises: `{name}` (student notebook)
+
+**How to work this notebook.**
+
+1. Run the cells from the top, in order (Shift+Enter).
+2. Each exercise is a function whose body is still
+   `raise NotImplementedError("Exercise N.M: ...")`. Replace that line with your code.
+3. Run the check cell under it (it calls `checks.<name>(your_function)`). It prints
+   `✓ Exercise N.M passed.`, or says what was expected, what your function gave, and a hint.
+4. Stuck? The worked solutions are in `../solutions/{name}.ipynb`. Try first.
+
+This notebook is generated from `exercises/{name}.md` by `make exercises`. When that
+source changes, `make exercises` first copies your edited notebook to
+`{name}-yours-<date>.ipynb` in this folder, so your work is never lost."""
+
+
+def _solution_intro(name: str) -> str:
+    return (f"# Exercises: `{name}` (worked solutions)\n\nGenerated from `exercises/{name}.md` "
+            "by `make exercises`, and run with its outputs stored; do not edit this file, "
+            "edit the source.")
+
+
+def _sha(*parts) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        h.update(p if isinstance(p, bytes) else str(p).encode())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def _content_sha(nb) -> str:
+    return _sha(json.dumps([(c.cell_type, c.source) for c in nb.cells]))
+
+
+def _package_sha() -> str:
+    files = sorted(p for p in _PACKAGE.rglob("*.py") if p.name != "exectimes.py")
+    return _sha(*(f"{p.relative_to(_PACKAGE)}\n{p.read_text(encoding='utf-8')}" for p in files))
+
+
+def _stored(path: Path) -> dict:
+    try:
+        return nbformat.read(path, as_version=4).metadata.get(_KIND_KEY, {})
+    except (OSError, ValueError, json.JSONDecodeError):
+        return {}
+
+
+def _write(nb, path: Path, meta: dict) -> None:
+    nb.metadata[_KIND_KEY] = meta
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".ipynb.tmp")
+    nbformat.write(nb, tmp)
+    tmp.replace(path)
+
+
+def generate(src_dir="exercises", *, execute: bool = True, force: bool = False, log=print) -> list[Path]:
+    """Write student and solution notebooks for every ``<src_dir>/*.md``; return the files written."""
+    src_dir = Path(src_dir)
+    sources = sorted(src_dir.glob("*.md"))
+    generator = Path(__file__).read_bytes()
+    package = _package_sha() if execute else ""
+    # validate everything before writing anything
+    parsed = {}
+    for src in sources:
+        nb, text = read_source(src)
+        where = str(src)
+        parsed[src] = (make_student(nb, where, text), make_solution(nb, where, text), text)
+    written = []
+    for src, (student, solution, text) in parsed.items():
+        name = src.stem
+        s_path, k_path = src_dir / "student" / f"{name}.ipynb", src_dir / "solutions" / f"{name}.ipynb"
+        s_hash = _sha(text, generator)
+        student.cells.insert(0, nbformat.v4.new_markdown_cell(_student_intro(name), id="how-to"))
+        old = _stored(s_path)
+        if force or old.get("source_sha256") != s_hash:
+            if s_path.exists() and old.get("content_sha256") != _content_sha(nbformat.read(s_path, as_version=4)):
+                backup = s_path.with_name(f"{name}-yours-{time.strftime('%Y%m%d-%H%M%S')}.ipynb")
+                s_path.replace(backup)
+                log(f"exercisegen: you had edited {s_path}; kept your version as {backup}")
+            _write(student, s_path, {"kind": "student", "source": src.name, "source_sha256": s_hash,
+                                     "content_sha256": _content_sha(student)})
+            written.append(s_path)
+            log(f"exercisegen: wrote {s_path}")
+        k_hash = _sha(text, generator, package, execute)
+        if force or _stored(k_path).get("source_sha256") != k_hash:
+            solution.cells.insert(0, nbformat.v4.new_markdown_cell(_solution_intro(name), id="about"))
+            if execute:
+                t0 = time.perf_counter()
+                k_path.parent.mkdir(parents=True, exist_ok=True)
+                try:
+                    execute_notebook(solution, k_path.parent)
+                except Exception as exc:  # CellExecutionError, DeadKernelError, timeout
+                    raise SystemExit(f"exercisegen: the solution of {src} fails when run:\n{exc}") from None
+                log(f"exercisegen: ran the solutions of {src} in {time.perf_counter() - t0:.1f} s")
+            _write(solution, k_path, {"kind": "solution", "source": src.name, "source_sha256": k_hash,
+                                      "executed": execute})
+            written.append(k_path)
+            log(f"exercisegen: wrote {k_path}")
+    if not written:
+        log(f"exercisegen: {len(sources)} exercise notebook(s) up to date")
+    return written
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m cartpole_course.exercisegen", description=__doc__.split("\n")[0])
+    parser.add_argument("src_dir", nargs="?", default="exercises", help="folder of the exercise sources (*.md)")
+    parser.add_argument("--no-execute", action="store_true", help="do not run the solution notebooks")
+    parser.add_argument("--force", action="store_true", help="rewrite every notebook")
+    parser.add_argument("--check", action="store_true", help="only validate the markers; write nothing")
+    args = parser.parse_args(argv)
+    try:
+        if args.check:
+            for src in sorted(Path(args.src_dir).glob("*.md")):
+                nb, text = read_source(src)
+                make_student(nb, str(src), text)
+                print(f"exercisegen: {src}: {len(stub_messages(nb, str(src)))} exercise(s), markers OK")
+        else:
+            generate(args.src_dir, execute=not args.no_execute, force=args.force)
+    except ExerciseSourceError as exc:
+        print(f"exercisegen: error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

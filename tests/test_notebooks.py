@@ -1,0 +1,137 @@
+"""Run the notebooks again and compare with their stored outputs (nbval).
+
+(a) Every chapter of the book. The outputs to compare with are those of the
+    build: jupyter-cache's record of the chapter (_build/.jupyter_cache), or
+    _build/jupyter_execute/ when there is no cache. (myst-nb writes the
+    notebooks in jupyter_execute/ without outputs when it takes them from the
+    cache, so the cache is the reliable source.) The executed notebook is
+    copied next to its chapter, so that it runs in the chapter's folder, as in
+    the build.
+(b) Every solution notebook, exercises/solutions/*.ipynb, as `make exercises`
+    wrote it (run in its own folder, as there).
+
+Output that legitimately differs between runs (memory addresses, timings,
+figure reprs, animation ids, progress bars) is sanitised with
+tests/nbval_sanitize.cfg. Images are not compared (nbval's default).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import nbformat
+import pytest
+import yaml
+
+pytestmark = pytest.mark.book
+
+ROOT = Path(__file__).resolve().parents[1]
+BUILD = ROOT / "_build"
+SANITIZE = Path(__file__).resolve().parent / "nbval_sanitize.cfg"
+ON_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
+
+
+def _missing(what: str):
+    if ON_CI:
+        pytest.fail(what)
+    pytest.skip(what)
+
+
+def _toc_files() -> list[str]:
+    toc = yaml.safe_load((ROOT / "_toc.yml").read_text(encoding="utf-8"))
+    files = [toc["root"]]
+
+    def walk(entries):
+        for entry in entries or []:
+            if "file" in entry:
+                files.append(entry["file"])
+            for key in ("chapters", "sections"):
+                walk(entry.get(key))
+
+    for key in ("parts", "chapters", "sections"):
+        walk(toc.get(key))
+    return files
+
+
+def _is_notebook(path: Path) -> bool:
+    if path.suffix == ".ipynb":
+        return True
+    text = path.read_text(encoding="utf-8")
+    return text.startswith("---") and "kernelspec" in text.split("\n---", 2)[0] or "{code-cell}" in text
+
+
+def chapter_sources() -> list[Path]:
+    out = []
+    for f in _toc_files():
+        for suffix in (".md", ".ipynb"):
+            p = ROOT / f"{f}{suffix}"
+            if p.exists() and _is_notebook(p):
+                out.append(p)
+    return out
+
+
+def executed_chapter(src: Path):
+    """The chapter as the last build executed it, with its outputs (or None)."""
+    import jupytext
+
+    nb = jupytext.read(src)
+    cache_dir = BUILD / ".jupyter_cache"
+    if (cache_dir / "global.db").exists():
+        from jupyter_cache import get_cache
+
+        try:
+            _, merged = get_cache(str(cache_dir)).merge_match_into_notebook(nb)
+            return merged
+        except KeyError:
+            return None
+    executed = BUILD / "jupyter_execute" / src.relative_to(ROOT).with_suffix(".ipynb")
+    if executed.exists():
+        nb = nbformat.read(executed, as_version=4)
+        if any(c.get("outputs") for c in nb.cells if c.cell_type == "code"):
+            return nb
+    return None
+
+
+def run_nbval(notebook: Path, timeout: int = 900) -> None:
+    cmd = [sys.executable, "-m", "pytest", "--nbval", str(notebook), "-p", "no:cacheprovider",
+           "--nbval-sanitize-with", str(SANITIZE), "--nbval-current-env",
+           "--nbval-cell-timeout", "300", "-q", "-o", "addopts="]
+    # the kernel must draw figures inline, as in the build: no MPLBACKEND=Agg from conftest.py
+    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
+    proc = subprocess.run(cmd, cwd=notebook.parent, capture_output=True, text=True, timeout=timeout, env=env)
+    if proc.returncode != 0:
+        pytest.fail(f"nbval found differences in {notebook.name}:\n{proc.stdout[-8000:]}\n{proc.stderr[-2000:]}",
+                    pytrace=False)
+
+
+CHAPTERS = chapter_sources()
+SOLUTIONS = sorted((ROOT / "exercises").glob("*.md"))
+
+
+@pytest.mark.parametrize("src", CHAPTERS, ids=[p.stem for p in CHAPTERS])
+def test_chapter_reruns_identically(src):
+    nb = executed_chapter(src)
+    if nb is None:
+        _missing(f"no executed copy of {src.relative_to(ROOT)} in {BUILD.name}/: run `make book` first")
+    fd, name = tempfile.mkstemp(prefix=f"_nbval_{src.stem}_", suffix=".ipynb", dir=src.parent)
+    os.close(fd)
+    copy = Path(name)
+    try:
+        nbformat.write(nb, copy)
+        run_nbval(copy)
+    finally:
+        copy.unlink(missing_ok=True)
+
+
+@pytest.mark.parametrize("src", SOLUTIONS, ids=[p.stem for p in SOLUTIONS])
+def test_solution_reruns_identically(src):
+    notebook = ROOT / "exercises" / "solutions" / f"{src.stem}.ipynb"
+    if not notebook.exists():
+        _missing(f"no {notebook.relative_to(ROOT)}: run `make exercises` first")
+    if not nbformat.read(notebook, as_version=4).metadata.get("cartpole_course", {}).get("executed"):
+        pytest.fail(f"{notebook.relative_to(ROOT)} was written without running it; run `make exercises`")
+    run_nbval(notebook)
