@@ -102,9 +102,8 @@ def test_all_lists_the_checkers():
 
 @pytest.mark.parametrize("name, ex, good, wrongs", CASES, ids=[c[0] for c in CASES])
 def test_correct_answer_passes(name, ex, good, wrongs, capsys):
-    msg = getattr(checks, name)(good)
-    assert msg.startswith(f"✓ Exercise {ex} passed.")
-    assert f"Exercise {ex} passed" in capsys.readouterr().out
+    assert getattr(checks, name)(good) is None  # printed once, not also returned
+    assert capsys.readouterr().out.startswith(f"✓ Exercise {ex} passed.")
 
 
 @pytest.mark.parametrize(
