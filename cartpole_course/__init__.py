@@ -12,6 +12,6 @@ from .lqr import *  # noqa: F401,F403  (names listed in lqr.__all__)
 from .simulate import *  # noqa: F401,F403
 from .plotting import *  # noqa: F401,F403
 from .metrics import *  # noqa: F401,F403
-from . import checks, envs, lqr, metrics, symbolic  # noqa: F401  (envs registers the environment)
+from . import checks, envs, lqr, metrics, rl, symbolic  # noqa: F401  (envs registers the environment)
 
 __version__ = "0.1.0"

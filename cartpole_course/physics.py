@@ -29,7 +29,12 @@ def _derivatives(state: np.ndarray, force, p: CartPoleParams) -> np.ndarray:
         p.length * (4.0 / 3.0 - p.mass_pole * np.square(costheta) / p.total_mass)
     )
     xacc = temp - p.polemass_length * thetaacc * costheta / p.total_mass
-    return np.stack(np.broadcast_arrays(state[..., 1], xacc, theta_dot, thetaacc), axis=-1)
+    out = np.empty(np.shape(thetaacc) + (4,))
+    out[..., 0] = state[..., 1]
+    out[..., 1] = xacc
+    out[..., 2] = theta_dot
+    out[..., 3] = thetaacc
+    return out
 
 
 def derivatives(state, force, params: CartPoleParams = _DEFAULT) -> np.ndarray:

@@ -1,0 +1,566 @@
+r"""REINFORCE on the cart-pole, one seed: the reports' "default" agent.
+
+One file in the CleanRL manner: the configuration, the network, the training
+loop, in that order. Monte Carlo policy gradient (Williams 1992; Sutton and
+Barto 2018, section 13.3): after each episode, raise the log-probability of
+each action taken in proportion to the discounted return that followed it,
+
+.. math::
+
+    \nabla_w J \approx \sum_t G_t \nabla_w \log \pi_w(a_t \mid s_t), \qquad
+    G_t = \sum_{k \ge t} \gamma^{k - t} r_{k+1},
+
+with a categorical policy :math:`\pi_w` (a small network: 12 hidden units, as
+report ``002`` describes) and Adam. Like most implementations (and PyTorch's own
+``reinforce.py`` example) we drop the :math:`\gamma^t` factor of the textbook
+update and, by default, normalise the returns of each episode.
+
+Randomness comes from ``seed`` only: the initial weights from a
+``torch.Generator`` seeded with it, the sampled actions from
+``numpy.random.default_rng((seed, 1))``, the first episode's initial state from
+``reset(seed=seed)`` (later episodes continue that environment's stream), and
+each evaluation from streams derived from ``(seed, 2, round)`` and ``(seed, 3,
+round)``. :func:`cartpole_course.rl.train_batched` trains many seeds at once and
+gives each seed exactly this run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field, replace
+
+import gymnasium
+import numpy as np
+import scipy.signal
+import torch
+from torch import nn
+
+from ..envs import ENV_ID
+from ..params import CartPoleParams
+from .rewards import RewardWrapper, get_reward
+from .vecenv import UniformStreams, run_episodes, spawn_seeds
+
+__all__ = [
+    "PolicyNetwork",
+    "ReinforceConfig",
+    "ReinforceResult",
+    "evaluate",
+    "load_policy",
+    "make_env",
+    "normalize_returns",
+    "reward_to_go",
+    "sample_actions",
+    "train",
+    "update_policy",
+]
+
+
+# ---------------------------------------------------------------- config
+@dataclass
+class ReinforceConfig:
+    """Everything a REINFORCE run depends on.
+
+    The reports do not give their learning rate or discount; the defaults are
+    ours (chosen for stable 1000-episode runs), the network is report ``002``'s.
+    """
+
+    seed: int = 0
+    """Seeds the initial weights, the sampled actions and the environment (>= 0)."""
+    episodes: int = 1000
+    """Training episodes; the policy is updated after each one."""
+    max_episode_steps: int = 500
+    """Training episodes are truncated after this many steps (200, 500, 2500, ...)."""
+    reward: str = "default"
+    """A name from ``cartpole_course.rl.REWARDS``: default, balance, oscillation, oscillation_v2, biased, slide."""
+    reward_kwargs: dict = field(default_factory=dict)
+    """Parameters of the reward, e.g. ``{"x0": -1.0}`` for balance or ``{"c": 1.0}`` for biased."""
+    gamma: float = 0.99
+    """Discount factor of the reward-to-go."""
+    learning_rate: float = 0.01
+    """Adam's step size."""
+    hidden: int = 12
+    """Units of the hidden ReLU layer (report 002's network has 12)."""
+    extra_sigmoid_layer: bool = False
+    """Add a second hidden layer of ``hidden`` sigmoid units (report 002's slide network)."""
+    normalize_returns: bool = True
+    """Standardise each episode's returns (mean 0, std 1) before the update."""
+    patience: int | None = None
+    """Early stopping: stop after this many episodes without a new best training return (None: never)."""
+    eval_every: int = 0
+    """Evaluate the policy every this many episodes (0: never)."""
+    eval_episodes: int = 10
+    """Episodes per evaluation, played in parallel."""
+    eval_max_steps: int | None = None
+    """Step limit of evaluation episodes (None: ``max_episode_steps``)."""
+    eval_greedy: bool = False
+    """Evaluate the most probable action instead of sampling the policy."""
+    forces: tuple | None = None
+    """Force (N) of each action (None: Gymnasium's -10, +10)."""
+    params: CartPoleParams = field(default_factory=CartPoleParams)
+    """Physics and thresholds."""
+    torch_threads: int | None = 1
+    """torch threads while training (1: results do not depend on the core count; None: leave as is)."""
+    progress: bool | None = None
+    """tqdm progress bar: True, False, or None for automatic (terminal or Jupyter, not a book build)."""
+
+    def __post_init__(self):
+        for name in ("seed", "episodes", "max_episode_steps", "hidden", "eval_every", "eval_episodes"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+                raise TypeError(f"ReinforceConfig.{name} must be an integer, got {v!r}")
+        for name, low in (("episodes", 1), ("max_episode_steps", 1), ("hidden", 1), ("eval_episodes", 1),
+                          ("seed", 0), ("eval_every", 0)):
+            if getattr(self, name) < low:
+                raise ValueError(f"ReinforceConfig.{name} must be >= {low}, got {getattr(self, name)}")
+        if not (0.0 <= self.gamma <= 1.0):
+            raise ValueError(f"ReinforceConfig.gamma must be in [0, 1], got {self.gamma!r}")
+        if not (self.learning_rate > 0 and math.isfinite(self.learning_rate)):
+            raise ValueError(f"ReinforceConfig.learning_rate must be > 0, got {self.learning_rate!r}")
+        if self.patience is not None and (not isinstance(self.patience, int) or self.patience < 1):
+            raise ValueError(f"ReinforceConfig.patience must be None or an integer >= 1, got {self.patience!r}")
+        get_reward(self.reward, **self.reward_kwargs)  # unknown names fail here, with the list
+
+    @property
+    def eval_steps(self) -> int:
+        return self.max_episode_steps if self.eval_max_steps is None else self.eval_max_steps
+
+    def make_reward(self):
+        return get_reward(self.reward, **self.reward_kwargs)
+
+
+# --------------------------------------------------------------- network
+def linear(x, weight, bias):
+    """``x @ weight.T + bias``, written as a product and a sum over the last axis.
+
+    A matrix-product kernel sums in an order that depends on the shapes, so the
+    batched trainer (weights with a leading seed axis) would round differently
+    from this single network; the elementwise form gives the same bits for
+    every batch shape (see :func:`cartpole_course.rl.batched.stacked_linear`).
+    """
+    return (x.unsqueeze(-2) * weight).sum(-1) + bias
+
+
+def mlp(h, layers, linear_fn):
+    """Apply ``[(weight, bias), ...]``: ReLU after the first layer, sigmoid after a second hidden layer."""
+    last = len(layers) - 1
+    for i, (w, b) in enumerate(layers):
+        h = linear_fn(h, w, b)
+        if i < last:
+            h = torch.relu(h) if i == 0 else torch.sigmoid(h)
+    return h
+
+
+def init_layer(fan_out: int, fan_in: int, generator) -> tuple:
+    """Weights and biases drawn as ``torch.nn.Linear`` draws them: U(-1/sqrt(fan_in), 1/sqrt(fan_in))."""
+    bound = 1.0 / math.sqrt(fan_in)
+    w = torch.empty(fan_out, fan_in).uniform_(-bound, bound, generator=generator)
+    b = torch.empty(fan_out).uniform_(-bound, bound, generator=generator)
+    return w, b
+
+
+class PolicyNetwork(nn.Module):
+    """Categorical policy: observation -> ReLU(hidden) [-> sigmoid(hidden)] -> action logits.
+
+    Parameters
+    ----------
+    obs_dim : int
+        Observation size (4, or 6 with the slide task's one-hot).
+    n_actions : int
+        Number of discrete actions.
+    hidden : int
+        Units per hidden layer.
+    extra_sigmoid_layer : bool
+        Insert a ``hidden`` x ``hidden`` layer with sigmoid activation after the
+        ReLU layer (report ``002``'s network for the slide task).
+    generator : torch.Generator, optional
+        Draws the initial weights (layer by layer, weights then biases).
+    """
+
+    def __init__(self, obs_dim, n_actions=2, hidden=12, extra_sigmoid_layer=False, generator=None):
+        super().__init__()
+        self.obs_dim, self.n_actions = int(obs_dim), int(n_actions)
+        self.hidden, self.extra_sigmoid_layer = int(hidden), bool(extra_sigmoid_layer)
+        sizes = [self.obs_dim, self.hidden] + [self.hidden] * self.extra_sigmoid_layer + [self.n_actions]
+        layers = [init_layer(o, i, generator) for i, o in zip(sizes[:-1], sizes[1:])]
+        self.weights = nn.ParameterList([nn.Parameter(w) for w, _ in layers])
+        self.biases = nn.ParameterList([nn.Parameter(b) for _, b in layers])
+
+    def forward(self, obs):
+        """Action logits, shape (..., n_actions), for observations of shape (..., obs_dim)."""
+        check_obs_size(obs.shape[-1], self.obs_dim)
+        return mlp(obs, list(zip(self.weights, self.biases)), linear)
+
+    def probabilities(self, obs):
+        """Action probabilities, shape (..., n_actions)."""
+        return torch.softmax(self(obs), dim=-1)
+
+    def spec(self) -> dict:
+        return {"obs_dim": self.obs_dim, "n_actions": self.n_actions, "hidden": self.hidden,
+                "extra_sigmoid_layer": self.extra_sigmoid_layer}
+
+    def save(self, path) -> None:
+        """Save the architecture and the weights (``torch.save``); read back with :func:`load_policy`."""
+        torch.save({"spec": self.spec(), "state_dict": self.state_dict()}, path)
+
+
+def load_policy(path) -> PolicyNetwork:
+    """A :class:`PolicyNetwork` saved with :meth:`PolicyNetwork.save`."""
+    data = torch.load(path, weights_only=True)
+    policy = PolicyNetwork(**data["spec"])
+    policy.load_state_dict(data["state_dict"])
+    return policy
+
+
+def check_obs_size(got: int, expected: int) -> None:
+    if got != expected:
+        hint = ""
+        if {got, expected} == {4, 6}:
+            hint = " (the slide task adds a 2-value one-hot to the 4 state values)"
+        raise ValueError(f"the policy expects observations of size {expected}, got size {got}{hint}")
+
+
+# ------------------------------------------------------------ the pieces
+def reward_to_go(rewards, gamma: float) -> np.ndarray:
+    r"""Discounted reward-to-go :math:`G_t = r_{t+1} + \gamma G_{t+1}`, with :math:`G_T = 0`.
+
+    Parameters
+    ----------
+    rewards : array_like, shape (..., T)
+        Rewards of the steps of an episode (zeros after the end are harmless).
+    gamma : float
+
+    Returns
+    -------
+    ndarray, shape (..., T), float64
+    """
+    r = np.asarray(rewards, dtype=np.float64)
+    if r.shape[-1] == 0:
+        return r.copy()
+    # The recursion run backwards in time, as the linear filter y[n] = x[n] + gamma * y[n - 1]
+    # (one C loop instead of T Python steps; the same two roundings per step as the loop).
+    return scipy.signal.lfilter([1.0], [1.0, -gamma], r[..., ::-1], axis=-1)[..., ::-1].copy()
+
+
+def normalize_returns(returns) -> np.ndarray:
+    """``(G - mean) / (std + 1e-8)`` over one episode's returns (shape (T,))."""
+    g = np.asarray(returns, dtype=np.float64)
+    return (g - g.mean()) / (g.std() + 1e-8)
+
+
+def sample_actions(probs, u) -> np.ndarray:
+    """Categorical sample by inverse CDF: the first action whose cumulative probability exceeds ``u``.
+
+    Parameters
+    ----------
+    probs : ndarray, shape (..., n)
+        Action probabilities.
+    u : ndarray, shape (...)
+        Uniform [0, 1) numbers, one per sample.
+
+    Returns
+    -------
+    ndarray of int64, shape (...)
+    """
+    cdf = np.cumsum(probs, axis=-1)
+    return (cdf[..., :-1] <= np.asarray(u)[..., None]).sum(axis=-1).astype(np.int64)
+
+
+def update_policy(policy, optimizer, observations, actions, rewards, gamma, normalize=True) -> float:
+    r"""One REINFORCE step on one episode: minimise :math:`-\sum_t G_t \log \pi(a_t \mid s_t)`.
+
+    Parameters
+    ----------
+    policy : PolicyNetwork
+    optimizer : torch.optim.Optimizer
+        Over ``policy.parameters()``.
+    observations : ndarray, shape (T, obs_dim), float32
+    actions : ndarray, shape (T,), int64
+    rewards : ndarray, shape (T,)
+    gamma : float
+    normalize : bool
+        Standardise the returns first (the variance reduction of PyTorch's
+        ``reinforce.py`` example, among many).
+
+    Returns
+    -------
+    float
+        The loss before the step.
+    """
+    returns = reward_to_go(rewards, gamma)
+    if normalize:
+        returns = normalize_returns(returns)
+    logits = policy(torch.from_numpy(observations))
+    log_probs = torch.log_softmax(logits, dim=-1).gather(-1, torch.from_numpy(actions)[:, None])[:, 0]
+    loss = -(log_probs * torch.from_numpy(returns.astype(np.float32))).sum()
+    optimizer.zero_grad()
+    loss.backward()
+    optimizer.step()
+    return loss.item()
+
+
+def make_env(reward="default", max_episode_steps=500, params=None, forces=None):
+    """The single Gymnasium environment of a task: ``gymnasium.make`` plus a :class:`RewardWrapper`."""
+    env = gymnasium.make(ENV_ID, max_episode_steps=max_episode_steps, params=params, forces=forces)
+    r = get_reward(reward) if isinstance(reward, str) else reward
+    return env if r.name == "default" else RewardWrapper(env, r)
+
+
+def _progress_wanted(progress):
+    if progress is not None:
+        return bool(progress)
+    env = os.environ.get("CARTPOLE_COURSE_PROGRESS")
+    if env is not None:
+        return env not in ("", "0", "false", "False")
+    # a terminal, or a kernel that a Jupyter server started (not nbclient, as in a book build)
+    return sys.stderr.isatty() or ("ipykernel" in sys.modules and "JPY_SESSION_NAME" in os.environ)
+
+
+def progress_bar(total, progress, desc):
+    """A tqdm bar (notebook widget if available), or None when not wanted."""
+    if not _progress_wanted(progress):
+        return None
+    if "ipykernel" in sys.modules:
+        try:
+            import ipywidgets  # noqa: F401
+            from tqdm.notebook import tqdm
+        except ImportError:
+            from tqdm import tqdm
+    else:
+        from tqdm import tqdm
+    return tqdm(total=total, desc=desc)
+
+
+@contextlib.contextmanager
+def torch_threads(n):
+    old = torch.get_num_threads()
+    if n is not None:
+        torch.set_num_threads(int(n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
+def eval_streams(seed: int, round_: int, n_episodes: int):
+    """Environment seeds and the action generator of evaluation ``round_`` of ``seed``."""
+    return spawn_seeds((seed, 2, round_), n_episodes), np.random.default_rng((seed, 3, round_))
+
+
+def evaluate_probs(probs_fn, runs, n_episodes, *, greedy, max_episode_steps, reward,
+                   params=None, forces=None, record_states=False):
+    """Evaluate P policies at once, ``n_episodes`` episodes each.
+
+    Parameters
+    ----------
+    probs_fn : callable
+        ``probs_fn(obs (P, E, obs_dim) float32) -> probs (P, E, n_actions)``.
+    runs : sequence of (seed, round)
+        Policy p's episodes use the streams :func:`eval_streams` ``(seed, round)``.
+
+    Returns
+    -------
+    EpisodeBatch
+        P * E episodes, policy by policy.
+    """
+    P, E = len(runs), n_episodes
+    env_seeds, gens = [], []
+    for seed, round_ in runs:
+        es, g = eval_streams(seed, round_, E)
+        env_seeds += es
+        gens.append(g)
+    streams = UniformStreams(gens, block=max(256, E))
+    every = np.arange(P)
+
+    def act(obs):
+        p = probs_fn(obs.reshape(P, E, -1))
+        u = streams.draw(every, E)  # each step: E numbers from each policy's stream
+        a = p.argmax(-1) if greedy else sample_actions(p, u)
+        return a.reshape(-1)
+
+    return run_episodes(act, P * E, env_seeds, max_episode_steps=max_episode_steps, reward=reward,
+                        params=params, forces=forces, record_states=record_states)
+
+
+def evaluate(policy, n_episodes=100, seed=0, *, max_episode_steps=500, reward="default", reward_kwargs=None,
+             greedy=False, params=None, forces=None, record_states=False):
+    """Play ``n_episodes`` episodes (in parallel) with a trained policy.
+
+    Parameters
+    ----------
+    policy : PolicyNetwork
+    n_episodes : int
+    seed : int
+        Seeds the episodes' initial states and the sampled actions.
+    max_episode_steps : int
+    reward : str
+        The task (its observation size must match the policy's).
+    reward_kwargs : dict, optional
+    greedy : bool
+        Take the most probable action instead of sampling.
+    record_states : bool
+        Keep the state trajectories (``EpisodeBatch.states``).
+
+    Returns
+    -------
+    EpisodeBatch
+    """
+    r = get_reward(reward, **(reward_kwargs or {}))
+    check_obs_size(4 + r.n_extra_obs, policy.obs_dim)
+    n_actions = 2 if forces is None else len(forces)
+    if policy.n_actions != n_actions:
+        raise ValueError(f"the policy has {policy.n_actions} actions but the environment has {n_actions} (forces)")
+
+    def probs_fn(obs):
+        with torch.no_grad():
+            return policy.probabilities(torch.from_numpy(obs[0])).numpy()[None]
+
+    return evaluate_probs(probs_fn, [(seed, 0)], n_episodes, greedy=greedy, max_episode_steps=max_episode_steps,
+                          reward=r, params=params, forces=forces, record_states=record_states)
+
+
+# ---------------------------------------------------------------- result
+@dataclass
+class ReinforceResult:
+    """A training run: the learning curve, evaluations, and the final and best policies."""
+
+    config: ReinforceConfig
+    episode_returns: np.ndarray
+    """Undiscounted return of each training episode, shape (episodes_run,)."""
+    episode_lengths: np.ndarray
+    """Steps of each training episode, shape (episodes_run,)."""
+    eval_at: np.ndarray
+    """Training episodes completed at each evaluation, shape (n_evals,)."""
+    eval_returns: np.ndarray
+    """Returns of the evaluation episodes, shape (n_evals, eval_episodes)."""
+    policy: PolicyNetwork
+    """The final weights."""
+    best_policy: PolicyNetwork
+    """The weights after the episode with the best training return (early stopping, report 002)."""
+    best_episode: int
+    """Index of that episode."""
+    env_steps: int
+    seconds: float
+
+    def episodes_to_reach(self, threshold: float = 475.0) -> int | None:
+        """Training episodes before the mean evaluation return first reaches ``threshold`` (None: never)."""
+        hit = np.flatnonzero(self.eval_returns.mean(axis=1) >= threshold)
+        return int(self.eval_at[hit[0]]) if hit.size else None
+
+
+# ------------------------------------------------------------------ loop
+def train(config: ReinforceConfig | None = None, **overrides) -> ReinforceResult:
+    """Train REINFORCE for one seed; ``train(episodes=300, seed=1)`` overrides the config's fields."""
+    cfg = replace(config or ReinforceConfig(), **overrides)
+    reward = cfg.make_reward()
+    env = make_env(reward, cfg.max_episode_steps, cfg.params, cfg.forces)
+    obs_dim, n_actions = env.observation_space.shape[0], env.action_space.n
+    policy = PolicyNetwork(obs_dim, n_actions, cfg.hidden, cfg.extra_sigmoid_layer,
+                           generator=torch.Generator().manual_seed(cfg.seed))
+    best_policy = PolicyNetwork(obs_dim, n_actions, cfg.hidden, cfg.extra_sigmoid_layer)
+    best_policy.load_state_dict(policy.state_dict())
+    optimizer = torch.optim.Adam(policy.parameters(), lr=cfg.learning_rate)
+    action_rng = np.random.default_rng((cfg.seed, 1))
+
+    episode_returns, episode_lengths, eval_at, eval_returns = [], [], [], []
+    best_return, best_episode, since_best, env_steps = -np.inf, 0, 0, 0
+    bar = progress_bar(cfg.episodes, cfg.progress, f"REINFORCE seed {cfg.seed}")
+    start = time.perf_counter()
+    with torch_threads(cfg.torch_threads):
+        for episode in range(cfg.episodes):
+            # 1. play one episode with the current policy
+            obs, _ = env.reset(seed=cfg.seed if episode == 0 else None)
+            observations, actions, rewards = [], [], []
+            done = False
+            while not done:
+                with torch.no_grad():
+                    probs = policy.probabilities(torch.from_numpy(obs)[None]).numpy()
+                action = int(sample_actions(probs, action_rng.random(1))[0])
+                observations.append(obs)
+                actions.append(action)
+                obs, r, terminated, truncated, _ = env.step(action)
+                rewards.append(r)
+                done = terminated or truncated
+            rewards = np.array(rewards)
+            env_steps += rewards.size
+
+            # 2. one policy-gradient step on that episode
+            update_policy(policy, optimizer, np.stack(observations), np.array(actions, dtype=np.int64), rewards,
+                          cfg.gamma, cfg.normalize_returns)
+
+            # 3. bookkeeping: curve, best weights (early stopping), evaluation
+            episode_returns.append(rewards.sum())
+            episode_lengths.append(rewards.size)
+            since_best += 1
+            if episode_returns[-1] > best_return:
+                best_return, best_episode, since_best = episode_returns[-1], episode, 0
+                best_policy.load_state_dict(policy.state_dict())
+            if cfg.eval_every and (episode + 1) % cfg.eval_every == 0:
+                batch = evaluate_policy_round(policy, cfg, len(eval_at))
+                eval_at.append(episode + 1)
+                eval_returns.append(batch.returns)
+            if bar is not None:
+                bar.update()
+                bar.set_postfix(ret=f"{np.mean(episode_returns[-10:]):.1f}")
+            if cfg.patience is not None and since_best >= cfg.patience:
+                break
+    if bar is not None:
+        bar.close()
+    return ReinforceResult(
+        config=cfg,
+        episode_returns=np.array(episode_returns),
+        episode_lengths=np.array(episode_lengths, dtype=np.int64),
+        eval_at=np.array(eval_at, dtype=np.int64),
+        eval_returns=np.array(eval_returns).reshape(len(eval_at), cfg.eval_episodes),
+        policy=policy,
+        best_policy=best_policy,
+        best_episode=best_episode,
+        env_steps=env_steps,
+        seconds=time.perf_counter() - start,
+    )
+
+
+def evaluate_policy_round(policy, cfg, round_):
+    """One evaluation of ``policy`` during training (round ``round_`` of ``cfg.seed``)."""
+    def probs_fn(obs):
+        with torch.no_grad():
+            return policy.probabilities(torch.from_numpy(obs[0])).numpy()[None]
+
+    return evaluate_probs(probs_fn, [(cfg.seed, round_)], cfg.eval_episodes, greedy=cfg.eval_greedy,
+                          max_episode_steps=cfg.eval_steps, reward=cfg.make_reward(), params=cfg.params,
+                          forces=cfg.forces)
+
+
+def main(argv=None) -> ReinforceResult:
+    """Command line: ``python -m cartpole_course.rl.reinforce --seed 3 --episodes 300 --reward balance``."""
+    import argparse
+    import dataclasses
+    import typing
+
+    parser = argparse.ArgumentParser(description="REINFORCE on the cart-pole, one seed.")
+    hints = typing.get_type_hints(ReinforceConfig)
+    for f in dataclasses.fields(ReinforceConfig):
+        kind = hints[f.name]
+        if kind in (int, float, str):
+            parser.add_argument(f"--{f.name.replace('_', '-')}", type=kind, default=f.default)
+        elif kind is bool:
+            parser.add_argument(f"--{f.name.replace('_', '-')}", action=argparse.BooleanOptionalAction,
+                                default=f.default)
+    parser.add_argument("--save", help="save the best policy to this file")
+    args = vars(parser.parse_args(argv))
+    save = args.pop("save")
+    result = train(ReinforceConfig(**args, progress=True if sys.stderr.isatty() else None))
+    last = result.episode_returns[-100:]
+    print(f"{len(result.episode_returns)} episodes, {result.env_steps} steps in {result.seconds:.1f} s; "
+          f"mean return of the last {last.size}: {last.mean():.1f}; best {result.episode_returns.max():.1f} "
+          f"(episode {result.best_episode})")
+    if save:
+        result.best_policy.save(save)
+    return result
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,169 @@
+"""Single-seed REINFORCE: its pieces, determinism, a smoke run that beats chance, saved policies."""
+
+import numpy as np
+import pytest
+import torch
+
+from cartpole_course.rl import (
+    PolicyNetwork,
+    ReinforceConfig,
+    evaluate,
+    load_policy,
+    random_baseline,
+    reward_to_go,
+    train,
+)
+from cartpole_course.rl.reinforce import linear, normalize_returns, sample_actions
+
+
+def test_reward_to_go_by_hand():
+    np.testing.assert_allclose(reward_to_go([1.0, 1.0, 1.0], 0.5), [1.75, 1.5, 1.0])
+    np.testing.assert_array_equal(reward_to_go([1.0, 2.0, 3.0], 1.0), [6.0, 5.0, 3.0])
+    batch = reward_to_go([[1.0, 1.0, 0.0], [2.0, 0.0, 1.0]], 0.9)  # batched over leading axes
+    np.testing.assert_allclose(batch, [[1.9, 1.0, 0.0], [2.81, 0.9, 1.0]])
+
+
+def test_reward_to_go_is_the_backward_recursion_exactly():
+    r = np.random.default_rng(0).normal(size=(3, 257))
+    expected, running = np.empty_like(r), np.zeros(3)
+    for t in range(r.shape[1] - 1, -1, -1):
+        running = r[:, t] + 0.99 * running
+        expected[:, t] = running
+    np.testing.assert_array_equal(reward_to_go(r, 0.99), expected)
+    assert reward_to_go(np.zeros(0), 0.9).shape == (0,)
+
+
+def test_normalize_returns():
+    g = normalize_returns([1.0, 2.0, 3.0])
+    assert g.mean() == pytest.approx(0.0) and g.std() == pytest.approx(1.0, abs=1e-7)
+    assert np.all(normalize_returns([5.0]) == 0.0)  # one step: no NaN
+
+
+def test_sample_actions_inverse_cdf():
+    assert sample_actions(np.array([0.2, 0.8]), 0.1) == 0
+    assert sample_actions(np.array([0.2, 0.8]), 0.2) == 1
+    assert sample_actions(np.array([0.5, 0.25, 0.25]), 0.74) == 1
+    assert sample_actions(np.array([0.5, 0.25, 0.25]), 0.9999) == 2
+    assert sample_actions(np.array([[0.2, 0.8], [0.9, 0.1]]), np.array([0.5, 0.5])).tolist() == [1, 0]
+    # the frequencies are the probabilities
+    u = np.random.default_rng(0).random(20000)
+    freq = np.bincount(sample_actions(np.tile([0.1, 0.6, 0.3], (u.size, 1)), u)) / u.size
+    np.testing.assert_allclose(freq, [0.1, 0.6, 0.3], atol=0.01)
+
+
+def test_network_shapes_and_init():
+    torch.manual_seed(123)  # must not matter: the generator draws the weights
+    net = PolicyNetwork(6, 2, hidden=12, extra_sigmoid_layer=True, generator=torch.Generator().manual_seed(0))
+    assert [tuple(w.shape) for w in net.weights] == [(12, 6), (12, 12), (2, 12)]
+    again = PolicyNetwork(6, 2, hidden=12, extra_sigmoid_layer=True, generator=torch.Generator().manual_seed(0))
+    assert all(torch.equal(a, b) for a, b in zip(net.parameters(), again.parameters()))
+    assert net.weights[0].abs().max() <= 1 / np.sqrt(6) and net.weights[1].abs().max() <= 1 / np.sqrt(12)
+    x = torch.randn(5, 6, generator=torch.Generator().manual_seed(1))
+    p = net.probabilities(x)
+    assert p.shape == (5, 2) and torch.allclose(p.sum(-1), torch.ones(5))
+    # the elementwise layer is the usual linear layer (to rounding)
+    ref = torch.nn.functional.linear(x, net.weights[0], net.biases[0])
+    torch.testing.assert_close(linear(x, net.weights[0], net.biases[0]), ref)
+
+
+def test_same_seed_same_curve_other_seed_other_curve():
+    cfg = ReinforceConfig(episodes=25, eval_every=10, eval_episodes=3, progress=False)
+    a, b, c = train(cfg, seed=4), train(cfg, seed=4), train(cfg, seed=5)
+    np.testing.assert_array_equal(a.episode_returns, b.episode_returns)
+    np.testing.assert_array_equal(a.eval_returns, b.eval_returns)
+    assert all(torch.equal(x, y) for x, y in zip(a.policy.parameters(), b.policy.parameters()))
+    assert not np.array_equal(a.episode_lengths, c.episode_lengths)
+    assert a.eval_returns.shape == (2, 3) and a.eval_at.tolist() == [10, 20]
+
+
+def test_first_episode_starts_like_gymnasium_reset():
+    import gymnasium as gym
+
+    from cartpole_course.envs import ENV_ID
+    r = train(episodes=1, seed=9, progress=False)
+    env = gym.make(ENV_ID)
+    n = 0
+    rng = np.random.default_rng((9, 1))
+    net = PolicyNetwork(4, 2, generator=torch.Generator().manual_seed(9))
+    obs, done = env.reset(seed=9)[0], False
+    while not done:  # replay the episode by hand from the documented streams
+        with torch.no_grad():
+            p = net.probabilities(torch.from_numpy(obs)[None]).numpy()
+        obs, _, t, tr, _ = env.step(int(sample_actions(p, rng.random(1))[0]))
+        done, n = t or tr, n + 1
+    assert r.episode_lengths.tolist() == [n]
+
+
+def test_smoke_training_beats_random():
+    result = train(episodes=80, seed=0, progress=False)
+    trained = evaluate(result.policy, n_episodes=50, seed=1000)
+    chance = random_baseline(50, seed=1000)
+
+    def sem(x):
+        return x.std() / np.sqrt(x.size)
+
+    # about 94 +- 8 steps against 20 +- 1.5 for chance: far more than 5 standard errors apart
+    margin = 5 * (sem(trained.lengths) + sem(chance.lengths))
+    assert trained.lengths.mean() > chance.lengths.mean() + margin, (trained.lengths.mean(), chance.lengths.mean())
+    assert result.episode_lengths[-20:].mean() > result.episode_lengths[:20].mean()
+
+
+def test_early_stopping_keeps_the_best_weights():
+    r = train(episodes=200, seed=1, patience=15, progress=False)
+    assert len(r.episode_returns) < 200  # stopped early
+    assert r.best_episode == int(np.argmax(r.episode_returns))
+    assert len(r.episode_returns) == r.best_episode + 1 + 15
+    assert not all(torch.equal(x, y) for x, y in zip(r.policy.parameters(), r.best_policy.parameters()))
+
+
+def test_slide_network_trains_and_saved_policy_checks_its_input(tmp_path):
+    r = train(episodes=3, seed=0, reward="slide", extra_sigmoid_layer=True, max_episode_steps=50, progress=False)
+    assert r.policy.obs_dim == 6 and len(r.policy.weights) == 3
+    path = tmp_path / "slide.pt"
+    r.policy.save(path)
+    policy = load_policy(path)
+    assert all(torch.equal(x, y) for x, y in zip(policy.parameters(), r.policy.parameters()))
+    batch = evaluate(policy, n_episodes=2, seed=0, reward="slide", max_episode_steps=20)
+    assert batch.lengths.shape == (2,)
+    with pytest.raises(ValueError, match="expects observations of size 6, got size 4"):
+        evaluate(policy, n_episodes=2, reward="default")
+    with pytest.raises(ValueError, match="expects observations of size 6, got size 4"):
+        policy(torch.zeros(3, 4))
+    with pytest.raises(ValueError, match="the policy has 2 actions but the environment has 3"):
+        evaluate(policy, n_episodes=2, reward="slide", forces=(-10.0, 0.0, 10.0))
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, match",
+    [
+        ({"reward": "upright"}, ValueError, "unknown reward 'upright'; known rewards: 'default'"),
+        ({"seed": -1}, ValueError, "seed must be >= 0"),
+        ({"episodes": 0}, ValueError, "episodes must be >= 1"),
+        ({"gamma": 1.5}, ValueError, r"gamma must be in \[0, 1\]"),
+        ({"hidden": 2.5}, TypeError, "hidden must be an integer"),
+        ({"patience": 0}, ValueError, "patience must be None or an integer >= 1"),
+        ({"reward": "balance", "reward_kwargs": {"x1": 0}}, TypeError, "does not take parameters"),
+    ],
+)
+def test_bad_config(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        ReinforceConfig(**kwargs)
+
+
+def test_progress_bar_on_request_quiet_otherwise(capsys, monkeypatch):
+    monkeypatch.delenv("CARTPOLE_COURSE_PROGRESS", raising=False)
+    train(episodes=3, seed=0, progress=True)
+    assert "REINFORCE seed 0" in capsys.readouterr().err
+    train(episodes=3, seed=0)  # automatic: not a terminal, not a Jupyter server's kernel (a book build)
+    assert capsys.readouterr().err == ""
+    monkeypatch.setenv("CARTPOLE_COURSE_PROGRESS", "1")
+    train(episodes=3, seed=0)
+    assert "REINFORCE seed 0" in capsys.readouterr().err
+
+
+def test_command_line(capsys, tmp_path):
+    from cartpole_course.rl.reinforce import main
+
+    main(["--episodes", "5", "--seed", "1", "--save", str(tmp_path / "p.pt")])
+    assert "5 episodes" in capsys.readouterr().out
+    assert load_policy(tmp_path / "p.pt").obs_dim == 4
