@@ -68,7 +68,7 @@ def _diagnose(got, expected, variants, exercise: str, what: str):
         return
     for wrong, message in variants:
         if _matches(got, wrong) and not _matches(wrong, expected):
-            raise CheckFailed(f"Exercise {exercise}: {what} is not right: {message}")
+            raise CheckFailed(f"Exercise {exercise}: {what} is not right. Hint: {message}")
 
 
 # --------------------------------------------------------------------- 6.1

@@ -1,0 +1,3 @@
+"""Checkers for the exercises of the rewards chapter."""
+
+__all__ = []

@@ -1,0 +1,3 @@
+"""Checkers for the exercises of the rl chapter."""
+
+__all__ = []
