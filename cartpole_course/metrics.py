@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["settling_step", "overshoot", "peak_force"]
+from .simulate import wrap_angle
+
+__all__ = ["settling_step", "upright_time", "overshoot", "peak_force"]
 
 _COMPONENTS = ("x", "x_dot", "theta", "theta_dot")
 
@@ -113,6 +115,42 @@ def settling_step(states, tol=0.003, components=(0, 1, 2, 3)) -> np.ndarray:
     steps = np.arange(n).reshape((n,) + (1,) * (outside.ndim - 1))
     last_out = np.max(np.where(outside, steps, -1), axis=0)
     return np.where(last_out == n - 1, -1, last_out + 1).astype(int)
+
+
+def upright_time(times, states, tol: float = 0.05) -> np.ndarray:
+    r"""First time from which the pole stays upright, \|wrap(θ)\| < ``tol``, to the end.
+
+    The swing-up chapters' "reaches and holds the upright" measure. The angle
+    is wrapped into (-π, π], so a pole that went over the top a few times still
+    counts as upright.
+
+    Parameters
+    ----------
+    times : array_like, shape (T,)
+        Time of each state (s), as :attr:`cartpole_course.Rollout.times`.
+    states : array_like, shape (T, ..., 4)
+        Trajectories, time first.
+    tol : float
+        Half-width of the upright band (rad), > 0.
+
+    Returns
+    -------
+    ndarray of float, shape (...)
+        The time (s) for each trajectory; ``inf`` where the last state is not
+        upright.
+    """
+    s = _as_trajectory(states)
+    t = np.asarray(times, dtype=np.float64)
+    if t.shape != (s.shape[0],):
+        raise ValueError(f"times must have shape ({s.shape[0]},), one per state, got shape {t.shape}")
+    if not (np.isfinite(tol) and tol > 0):
+        raise ValueError(f"tol must be finite and > 0, got {tol!r}")
+    theta = wrap_angle(s[..., 2])
+    outside = ~(np.abs(theta) < tol)  # (T, ...)
+    n = s.shape[0]
+    steps = np.arange(n).reshape((n,) + (1,) * (outside.ndim - 1))
+    last_out = np.max(np.where(outside, steps, -1), axis=0)
+    return np.where(last_out == n - 1, np.inf, t[np.minimum(last_out + 1, n - 1)])[()]
 
 
 def overshoot(states, components=("x", "theta"), relative: bool = False) -> np.ndarray:

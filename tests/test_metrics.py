@@ -130,3 +130,28 @@ def test_peak_force_errors():
         peak_force([np.nan])
     with pytest.raises(TypeError, match="forces must be an array"):
         peak_force(object())
+
+
+def test_upright_time_wraps_the_angle_and_needs_the_end_upright():
+    from cartpole_course.metrics import upright_time
+
+    times = np.arange(6) * 0.5
+    s = np.zeros((6, 3, 4))
+    s[:, 0, 2] = [3.0, 1.0, 0.2, 0.01, 2 * np.pi + 0.02, -0.03]  # upright from t = 1.5 s
+    s[:, 1, 2] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.5]                   # falls at the end
+    s[:, 2, 2] = 0.0                                               # upright throughout
+    got = upright_time(times, s, tol=0.05)
+    assert got.shape == (3,)
+    assert got[0] == 1.5 and np.isinf(got[1]) and got[2] == 0.0
+    assert upright_time(times, s[:, 0], tol=0.05) == 1.5
+
+
+@pytest.mark.parametrize(
+    "times, tol, match",
+    [(np.arange(5), 0.05, r"times must have shape \(6,\)"), (np.arange(6), 0.0, r"tol must be finite and > 0")],
+)
+def test_upright_time_bad_inputs(times, tol, match):
+    from cartpole_course.metrics import upright_time
+
+    with pytest.raises(ValueError, match=match):
+        upright_time(times, np.zeros((6, 4)), tol=tol)

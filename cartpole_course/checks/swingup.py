@@ -21,6 +21,7 @@ from ..energy import energy_shaping_policy, pendulum_energy
 from ..params import CartPoleParams
 from ..search import X_MAX, reference_gains
 from ..search import search_reward as _search_reward
+from ..metrics import upright_time
 from ..simulate import simulate, wrap_angle
 from ._core import CheckFailed, call_student, compare_arrays, passed
 
@@ -213,14 +214,6 @@ def affine_gain(fn) -> None:
 
 
 # --------------------------------------------------------------------- 6.4
-def _hold_time(times, thetas, tol) -> float:
-    upright = np.abs(wrap_angle(thetas)) < tol
-    if not upright[-1]:
-        return math.inf
-    outside = np.flatnonzero(~upright)
-    return float(times[outside[-1] + 1]) if outside.size else float(times[0])
-
-
 def evaluate_energy_gains(k_energy, k_position, k_velocity):
     """(upright-from time (s), max |x| (m), left the track) of the design, under :data:`ENERGY_SPEC`.
 
@@ -234,7 +227,7 @@ def evaluate_energy_gains(k_energy, k_position, k_velocity):
     policy = energy_shaping_policy(params, k_energy=k_energy, lqr_gain=K, force_limit=spec["force_limit"],
                                    k_position=k_position, k_velocity=k_velocity)
     r = simulate(policy, np.array(spec["state0"]), spec["steps"], params, force_limit=spec["force_limit"])
-    return (_hold_time(r.times, r.states[:, 2], spec["tol"]), float(np.abs(r.states[:, 0]).max()),
+    return (float(upright_time(r.times, r.states, spec["tol"])), float(np.abs(r.states[:, 0]).max()),
             bool(r.left_track))
 
 
