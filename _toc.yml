@@ -18,6 +18,8 @@ parts:
     numbered: true
     chapters:
       - file: book/lqr
+      - file: book/limits
+      - file: book/swingup
   - caption: Back matter
     chapters:
       - file: book/references

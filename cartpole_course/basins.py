@@ -63,6 +63,20 @@ class BasinResult:
     force_limit: float | None
     elapsed: float
 
+    def edge(self, theta_dot_index: int = 0) -> float:
+        """Edge of the basin along the angle grid, for one column of initial rates.
+
+        The largest ``theta_grid[i]`` such that every grid angle up to it, from
+        ``theta_grid[0]``, succeeds; 0.0 if the first one fails. On a 1-D line
+        of angles from 0 at rest, this is the largest tilt from which the
+        controller recovers.
+        """
+        if not 0 <= theta_dot_index < self.success.shape[1]:
+            raise ValueError(f"theta_dot_index must be in [0, {self.success.shape[1]}), got {theta_dot_index}")
+        ok = self.success[:, theta_dot_index]
+        first_fail = int(np.argmax(~ok)) if (~ok).any() else len(ok)
+        return float(self.theta_grid[first_fail - 1]) if first_fail else 0.0
+
 
 def _grid(values, name):
     try:

@@ -129,7 +129,9 @@ def simulate(policy, state0, steps, params: CartPoleParams = _DEFAULT, force_lim
     initial state is already off the track) is *frozen*: from then on its state is
     held at the first off-track state and its force recorded as 0. This keeps
     diverging rollouts finite (no overflow, no NaN) while the rest of the batch
-    runs on. ``left_track`` marks them and ``exit_step`` says when. The pole
+    runs on, and once every rollout is frozen the policy is not called again
+    (an expensive policy such as MPC stops there). ``left_track`` marks them
+    and ``exit_step`` says when. The pole
     angle is not a reason to stop: a pole may fall and swing up again.
 
     Memory: ``states`` holds ``(steps + 1) * N * 4`` float64 numbers, 163 MB for
@@ -177,6 +179,10 @@ def simulate(policy, state0, steps, params: CartPoleParams = _DEFAULT, force_lim
             any_left = True
         states[k + 1] = s_next
         s = s_next
+        if any_left and left.all():  # every rollout is frozen: no more policy calls
+            states[k + 2:] = s
+            forces[k + 1:] = 0.0
+            break
     return Rollout(
         times=np.arange(steps + 1) * params.dt,
         states=states,

@@ -113,3 +113,17 @@ def test_bad_inputs(kwargs, exc, match):
     args.update(kwargs)
     with pytest.raises(exc, match=match):
         basin_of_attraction(**args)
+
+
+def test_edge_is_the_last_angle_before_the_first_failure():
+    from cartpole_course.basins import BasinResult
+
+    theta = np.array([0.0, 0.1, 0.2, 0.3, 0.4])
+    ok = np.array([[True], [True], [True], [False], [True]])  # a success past the edge does not count
+    r = BasinResult(theta, np.array([0.0]), ok, ~ok, np.zeros((5, 1, 4)), 0.8, 10, 2, np.ones(4), None, 0.0)
+    assert r.edge() == 0.2
+    none = BasinResult(theta, np.array([0.0]), ~np.ones((5, 1), bool), ok, np.zeros((5, 1, 4)), 0.0, 10, 2,
+                       np.ones(4), None, 0.0)
+    assert none.edge() == 0.0
+    with pytest.raises(ValueError, match="theta_dot_index must be in"):
+        r.edge(1)

@@ -213,3 +213,16 @@ def test_linear_policy_bad_inputs(kwargs, exc, match):
 def test_linear_policy_bad_state():
     with pytest.raises(ValueError, match=r"state must have shape \(\.\.\., 4\)"):
         linear_policy([1.0, 2.0, 3.0, 4.0])(np.zeros(3))
+
+
+def test_policy_not_called_once_every_rollout_left():
+    calls = []
+
+    def push(s):
+        calls.append(1)
+        return np.full(s.shape[:-1], 10.0)
+
+    r = simulate(push, np.array([2.39, 5.0, 0.0, 0.0]), 50)
+    assert r.left_track and r.exit_step == 1
+    assert len(calls) == 1  # the step that left; none after
+    assert np.all(r.states[1:] == r.states[1]) and np.all(r.forces[1:] == 0.0)

@@ -207,9 +207,7 @@ def recoverable_angle(force_limit: float, resolution: float = 0.0005, theta_max:
     """
     params, _, _, K = blog_setup()
     theta = np.arange(0.0, theta_max + resolution / 2, resolution)
-    ok = basin_of_attraction(linear_policy(K), theta, [0.0], params, force_limit=force_limit).success[:, 0]
-    first_fail = int(np.argmax(~ok)) if (~ok).any() else len(ok)
-    return float(theta[first_fail - 1]) if first_fail > 0 else 0.0
+    return basin_of_attraction(linear_policy(K), theta, [0.0], params, force_limit=force_limit).edge()
 
 
 def largest_recoverable_angle(fn) -> None:

@@ -1,0 +1,174 @@
+"""The checkers of chapter 5 pass a correct answer, fail a wrong one helpfully, and spot a stub."""
+
+import math
+
+import numpy as np
+import pytest
+
+cp = pytest.importorskip("cvxpy")
+
+from cartpole_course import checks, simulate, wrap_angle  # noqa: E402
+from cartpole_course.checks import CheckFailed, NotAttempted  # noqa: E402
+from cartpole_course.checks import limits as limit_checks  # noqa: E402
+
+
+# ------------------------------------------------------------ correct answers
+def clamp_ok(policy, force_limit):
+    def saturated(states):
+        return np.clip(policy(states), -force_limit, force_limit)
+    return saturated
+
+
+def plan_ok(Ts, Ta, Rs, Ra, s0, horizon, force_limit, limited=True, sign=1.0):
+    Ta = np.asarray(Ta, dtype=float).reshape(-1)
+    a = cp.Variable(horizon)
+    s = cp.Variable((len(s0), horizon + 1))
+    cons = [s[:, 0] == s0]
+    reward = 0
+    for i in range(horizon):
+        cons.append(s[:, i + 1] == Ts @ s[:, i] + sign * Ta * a[i])
+        reward = reward + cp.quad_form(s[:, i], Rs) + Ra * cp.square(a[i])
+    if limited:
+        cons += [a <= force_limit, a >= -force_limit]
+    cp.Problem(cp.Maximize(reward), cons).solve()
+    return a.value
+
+
+def success_ok(policy, theta_grid, theta_dot_grid, params, force_limit, steps, hold_steps, tol,
+               wrap=True, final_only=False, transpose=False):
+    T, O = np.meshgrid(theta_grid, theta_dot_grid, indexing="ij")
+    s0 = np.stack([np.zeros_like(T), np.zeros_like(T), T, O], axis=-1)
+    r = simulate(policy, s0, steps, params, force_limit=force_limit)
+    tail = r.states[-1:] if final_only else r.states[-(hold_steps + 1):]
+    theta = wrap_angle(tail[..., 2]) if wrap else tail[..., 2]
+    err = np.abs(np.stack([tail[..., 0], tail[..., 1], theta, tail[..., 3]], axis=-1))
+    ok = ~r.left_track & np.all(err <= np.asarray(tol), axis=(0, -1))
+    return ok.T if transpose else ok
+
+
+def angle_ok(policy, params, force_limit):
+    theta = np.arange(0.0, 1.0, 0.001)
+    ok = success_ok(policy, theta, [0.0], params, force_limit, 500, 50, limit_checks.DEFAULT_TOL)[:, 0]
+    return float(theta[np.argmax(~ok) - 1])
+
+
+# --------------------------------------------------------------- wrong answers
+def clamp_upper_only(policy, force_limit):
+    return lambda states: np.minimum(policy(states), force_limit)
+
+
+def clamp_rescaled(policy, force_limit):
+    def scaled(states):
+        f = np.asarray(policy(states), dtype=float)
+        return f * force_limit / max(np.abs(f).max(), force_limit)
+    return scaled
+
+
+def clamp_returns_forces(policy, force_limit):
+    return np.clip(policy(np.zeros(4)), -force_limit, force_limit)
+
+
+def plan_no_limit(*args):
+    return plan_ok(*args, limited=False)
+
+
+def plan_wrong_sign(*args):
+    return plan_ok(*args, sign=-1.0)
+
+
+def plan_clipped_afterwards(Ts, Ta, Rs, Ra, s0, horizon, force_limit):
+    return np.clip(plan_ok(Ts, Ta, Rs, Ra, s0, horizon, force_limit, limited=False), -force_limit, force_limit)
+
+
+def success_no_wrap(*args):
+    return success_ok(*args, wrap=False)
+
+
+def success_final_only(*args):
+    return success_ok(*args, final_only=True)
+
+
+def success_transposed(*args):
+    return success_ok(*args, transpose=True)
+
+
+def angle_static_bound(policy, params, force_limit):
+    return math.atan(force_limit / (params.total_mass * params.gravity))
+
+
+def angle_anywhere(policy, params, force_limit):
+    """The largest recovering angle anywhere on the line, not the edge of the connected region."""
+    theta = np.arange(0.0, 1.0, 0.001)
+    ok = success_ok(policy, theta, [0.0], params, force_limit, 500, 50, limit_checks.DEFAULT_TOL)[:, 0]
+    return float(theta[ok].max())
+
+
+def stub(message):
+    def fn(*args, **kwargs):
+        raise NotImplementedError(message)
+    return fn
+
+
+CASES = [
+    ("clamp_policy", "5.1", clamp_ok,
+     [(clamp_upper_only, "below -1"), (clamp_rescaled, "do not rescale"),
+      (clamp_returns_forces, "should return a function")]),
+    ("constrained_plan", "5.2", plan_ok,
+     [(plan_no_limit, "force limit is missing"), (plan_wrong_sign, "opposite sign"),
+      (plan_clipped_afterwards, "clipped afterwards")]),
+    ("basin_success", "5.3", success_ok,
+     [(success_no_wrap, "wrap the angle"), (success_final_only, "not only the final one"),
+      (success_transposed, "indexing='ij'")]),
+    ("largest_recoverable_angle", "5.4", angle_ok,
+     [(angle_static_bound, "static bound"), (angle_anywhere, "connected region")]),
+]
+
+
+def test_all_lists_the_checkers():
+    assert sorted(limit_checks.__all__) == sorted(name for name, *_ in CASES)
+    for name, *_ in CASES:
+        assert getattr(checks, name) is getattr(limit_checks, name)
+
+
+@pytest.mark.parametrize("name, ex, good, wrongs", CASES, ids=[c[0] for c in CASES])
+def test_correct_answer_passes(name, ex, good, wrongs, capsys):
+    assert getattr(checks, name)(good) is None
+    assert capsys.readouterr().out.startswith(f"✓ Exercise {ex} passed.")
+
+
+@pytest.mark.parametrize(
+    "name, ex, wrong, fragment",
+    [(name, ex, w, frag) for name, ex, _, wrongs in CASES for w, frag in wrongs],
+    ids=[f"{name}-{w.__name__}" for name, _, _, wrongs in CASES for w, _ in wrongs],
+)
+def test_wrong_answer_fails_with_a_useful_message(name, ex, wrong, fragment):
+    with pytest.raises(CheckFailed, match=f"Exercise {ex}") as info:
+        getattr(checks, name)(wrong)
+    assert not isinstance(info.value, NotAttempted)
+    assert fragment in str(info.value)
+    assert "Hint" in str(info.value)
+
+
+@pytest.mark.parametrize("name, ex, good, wrongs", CASES, ids=[c[0] for c in CASES])
+def test_stub_is_not_attempted(name, ex, good, wrongs):
+    with pytest.raises(NotAttempted, match=f"Exercise {ex}"):
+        getattr(checks, name)(stub(f"Exercise {ex}: write it"))
+
+
+def test_wrong_return_types_fail_readably():
+    with pytest.raises(CheckFailed, match="shape"):
+        checks.constrained_plan(lambda *args: np.zeros(3))
+    with pytest.raises(CheckFailed, match="should have shape"):
+        checks.basin_success(lambda *args: np.zeros(5, dtype=bool))
+    with pytest.raises(CheckFailed, match="one number"):
+        checks.largest_recoverable_angle(lambda *args: [0.1, 0.2])
+    with pytest.raises(CheckFailed, match="ZeroDivisionError"):
+        checks.clamp_policy(lambda policy, limit: (lambda s: 1 / 0))
+
+
+def test_reference_angle_grows_with_the_limit_and_stays_below_the_static_bound():
+    params = limit_checks.blog_setup()[0]
+    mg = params.total_mass * params.gravity
+    angles = [limit_checks.recoverable_angle(f) for f in limit_checks.ANGLE_LIMITS]
+    assert all(a < b for a, b in zip(angles, angles[1:]))
+    assert all(0 < a < math.atan(f / mg) for a, f in zip(angles, limit_checks.ANGLE_LIMITS))
