@@ -135,9 +135,9 @@ def upright_time(times, states, tol: float = 0.05) -> np.ndarray:
 
     Returns
     -------
-    ndarray of float, shape (...)
-        The time (s) for each trajectory; ``inf`` where the last state is not
-        upright.
+    float or ndarray of float, shape (...)
+        The time (s) for each trajectory (a float for a single one); ``inf``
+        where the last state is not upright.
     """
     s = _as_trajectory(states)
     t = np.asarray(times, dtype=np.float64)
@@ -150,7 +150,8 @@ def upright_time(times, states, tol: float = 0.05) -> np.ndarray:
     n = s.shape[0]
     steps = np.arange(n).reshape((n,) + (1,) * (outside.ndim - 1))
     last_out = np.max(np.where(outside, steps, -1), axis=0)
-    return np.where(last_out == n - 1, np.inf, t[np.minimum(last_out + 1, n - 1)])[()]
+    out = np.where(last_out == n - 1, np.inf, t[np.minimum(last_out + 1, n - 1)])
+    return float(out) if out.ndim == 0 else out
 
 
 def overshoot(states, components=("x", "theta"), relative: bool = False) -> np.ndarray:
