@@ -11,7 +11,9 @@ The front door of the RL part of the course; chapters import from here::
 * agents: :class:`RandomPolicy` and :func:`random_baseline`; REINFORCE for one
   seed (:func:`train`, :class:`ReinforceConfig`, :class:`PolicyNetwork`), for S
   seeds in one process (:func:`train_batched`) and over processes or a cluster
-  (:func:`train_parallel`).
+  (:func:`train_parallel`);
+* statistics over seeds: :func:`mean_std_band`, :func:`bootstrap_diff_ci`,
+  :func:`separation_rate` and friends.
 
 The environment and reward names need only numpy; the agents import torch when
 first used.
@@ -30,6 +32,15 @@ from .rewards import (
     oscillation_reward,
     oscillation_v2_reward,
     slide_reward,
+)
+from .stats import (
+    DiffCI,
+    bootstrap_diff_ci,
+    episode_stats,
+    mean_std,
+    mean_std_band,
+    moving_average,
+    separation_rate,
 )
 from .vecenv import CartPoleVecEnv, EpisodeBatch, UniformStreams, run_episodes, spawn_seeds
 
@@ -68,6 +79,13 @@ __all__ = [
     "run_episodes",
     "slide_reward",
     "spawn_seeds",
+    "DiffCI",
+    "bootstrap_diff_ci",
+    "episode_stats",
+    "mean_std",
+    "mean_std_band",
+    "moving_average",
+    "separation_rate",
     *_LAZY,
 ]
 

@@ -1,0 +1,208 @@
+"""The checkers of chapter 7 pass a correct answer, fail a wrong one helpfully, and spot a stub."""
+
+import numpy as np
+import pytest
+import torch
+
+from cartpole_course import checks
+from cartpole_course.checks import CheckFailed, NotAttempted
+from cartpole_course.checks import rl as rl_checks
+
+
+# ------------------------------------------------------------ correct answers
+def reward_to_go_ok(rewards, gamma):
+    G = np.zeros(len(rewards))
+    running = 0.0
+    for t in reversed(range(len(rewards))):
+        running = rewards[t] + gamma * running
+        G[t] = running
+    return G
+
+
+def baseline_stats_ok(lengths, threshold):
+    x = np.asarray(lengths, dtype=float)
+    std = x.std(ddof=1)
+    return {"mean": x.mean(), "std": std, "sem": std / np.sqrt(x.size), "max": x.max(),
+            "above": np.mean(x >= threshold)}
+
+
+def reinforce_loss_ok(logits, actions, returns):
+    logp = torch.log_softmax(logits, dim=-1)
+    return -(logp[torch.arange(len(actions)), actions] * returns).sum()
+
+
+def bootstrap_ok(a, b, n_boot, level, rng):
+    diffs = np.array([rng.choice(b, b.size).mean() - rng.choice(a, a.size).mean() for _ in range(n_boot)])
+    return tuple(np.quantile(diffs, [(1 - level) / 2, (1 + level) / 2]))
+
+
+def change_helped_ok(before, after):
+    low, high = bootstrap_ok(before, after, 5000, 0.95, np.random.default_rng(0))
+    return "yes" if low > 0 else "no" if high < 0 else "cannot tell"
+
+
+# --------------------------------------------------------------- wrong answers
+def reward_to_go_forward(rewards, gamma):
+    return np.cumsum(rewards * gamma ** np.arange(len(rewards)))
+
+
+def reward_to_go_undiscounted(rewards, gamma):
+    return np.cumsum(rewards[::-1])[::-1]
+
+
+def reward_to_go_excludes_now(rewards, gamma):
+    return reward_to_go_ok(rewards, gamma) - rewards
+
+
+def stats_ddof0(lengths, threshold):
+    d = baseline_stats_ok(lengths, threshold)
+    d["std"] = np.std(lengths)
+    return d
+
+
+def stats_sem_over_n(lengths, threshold):
+    d = baseline_stats_ok(lengths, threshold)
+    d["sem"] = d["std"] / len(lengths)
+    return d
+
+
+def stats_strict(lengths, threshold):
+    d = baseline_stats_ok(lengths, threshold)
+    d["above"] = np.mean(np.asarray(lengths) > threshold)
+    return d
+
+
+def stats_missing_key(lengths, threshold):
+    d = baseline_stats_ok(lengths, threshold)
+    del d["sem"]
+    return d
+
+
+def loss_wrong_sign(logits, actions, returns):
+    return -reinforce_loss_ok(logits, actions, returns)
+
+
+def loss_mean(logits, actions, returns):
+    return reinforce_loss_ok(logits, actions, returns) / len(actions)
+
+
+def loss_probs(logits, actions, returns):
+    p = torch.softmax(logits, dim=-1)
+    return -(p[torch.arange(len(actions)), actions] * returns).sum()
+
+
+def loss_item(logits, actions, returns):
+    return reinforce_loss_ok(logits, actions, returns).item()
+
+
+def loss_detached(logits, actions, returns):
+    return reinforce_loss_ok(logits.detach(), actions, returns)
+
+
+def bootstrap_swapped(a, b, n_boot, level, rng):
+    return bootstrap_ok(b, a, n_boot, level, rng)
+
+
+def bootstrap_pooled(a, b, n_boot, level, rng):
+    pooled = np.concatenate([a, b])
+    return bootstrap_ok(pooled, pooled, n_boot, level, rng)
+
+
+def bootstrap_narrow(a, b, n_boot, level, rng):
+    diffs = np.array([rng.choice(b, b.size).mean() - rng.choice(a, a.size).mean() for _ in range(n_boot)])
+    return tuple(np.quantile(diffs, [1 - level, level]))
+
+
+def bootstrap_values_not_means(a, b, n_boot, level, rng):
+    diffs = rng.choice(b, n_boot) - rng.choice(a, n_boot)
+    return tuple(np.quantile(diffs, [(1 - level) / 2, (1 + level) / 2]))
+
+
+def helped_by_means(before, after):
+    return "yes" if np.mean(after) > np.mean(before) else "no"
+
+
+def helped_yes_no(before, after):
+    return "yes" if change_helped_ok(before, after) == "yes" else "no"
+
+
+def stub(message):
+    def fn(*args, **kwargs):
+        raise NotImplementedError(message)
+    return fn
+
+
+CASES = [
+    ("reward_to_go", "7.1", reward_to_go_ok,
+     [(reward_to_go_forward, "from the start"), (reward_to_go_undiscounted, "did not discount"),
+      (reward_to_go_excludes_now, "leaves out r_t")]),
+    ("baseline_stats", "7.2", baseline_stats_ok,
+     [(stats_ddof0, "ddof=0"), (stats_sem_over_n, "not by sqrt(n)"), (stats_strict, "you used >"),
+      (stats_missing_key, "lacks the keys ['sem']")]),
+    ("reinforce_loss", "7.3", reinforce_loss_ok,
+     [(loss_wrong_sign, "wrong sign"), (loss_mean, "averaged"), (loss_probs, "logarithm"),
+      (loss_item, "torch tensor"), (loss_detached, "requires_grad")]),
+    ("bootstrap_diff_ci", "7.4", bootstrap_ok,
+     [(bootstrap_swapped, "mean(a) - mean(b)"), (bootstrap_pooled, "pooled"), (bootstrap_narrow, "too narrow"),
+      (bootstrap_values_not_means, "far too wide")]),
+    ("change_helped", "7.5", change_helped_ok,
+     [(helped_by_means, "contains 0"), (helped_yes_no, "expected 'cannot tell', got 'no'")]),
+]
+
+
+def test_all_lists_the_checkers():
+    assert sorted(rl_checks.__all__) == sorted(name for name, *_ in CASES)
+    for name, *_ in CASES:
+        assert getattr(checks, name) is getattr(rl_checks, name)
+
+
+@pytest.mark.parametrize("name, ex, good, wrongs", CASES, ids=[c[0] for c in CASES])
+def test_correct_answer_passes(name, ex, good, wrongs, capsys):
+    assert getattr(checks, name)(good) is None  # printed once, not also returned
+    assert capsys.readouterr().out.startswith(f"✓ Exercise {ex} passed.")
+
+
+@pytest.mark.parametrize(
+    "name, ex, wrong, fragment",
+    [(name, ex, w, frag) for name, ex, _, wrongs in CASES for w, frag in wrongs],
+    ids=[f"{name}-{w.__name__}" for name, _, _, wrongs in CASES for w, _ in wrongs],
+)
+def test_wrong_answer_fails_with_a_useful_message(name, ex, wrong, fragment):
+    with pytest.raises(CheckFailed, match=f"Exercise {ex}") as info:
+        getattr(checks, name)(wrong)
+    assert not isinstance(info.value, NotAttempted)
+    assert fragment in str(info.value)
+    assert "Hint" in str(info.value)
+
+
+@pytest.mark.parametrize("name, ex, good, wrongs", CASES, ids=[c[0] for c in CASES])
+def test_stub_is_not_attempted(name, ex, good, wrongs):
+    with pytest.raises(NotAttempted, match=f"Exercise {ex}"):
+        getattr(checks, name)(stub(f"Exercise {ex}: write it"))
+
+
+def test_wrong_return_types_fail_readably():
+    with pytest.raises(CheckFailed, match="shape"):
+        checks.reward_to_go(lambda r, g: np.zeros(3))
+    with pytest.raises(CheckFailed, match="return a dict"):
+        checks.baseline_stats(lambda lengths, threshold: (1.0, 2.0))
+    with pytest.raises(CheckFailed, match="scalar"):
+        checks.reinforce_loss(lambda logits, actions, returns: -(torch.log_softmax(logits, -1)[:, 0] * returns))
+    with pytest.raises(CheckFailed, match="pair"):
+        checks.bootstrap_diff_ci(lambda a, b, n, level, rng: 1.0)
+    with pytest.raises(CheckFailed, match="one of"):
+        checks.change_helped(lambda before, after: True)
+
+
+def test_verdict_cases_are_far_from_the_edge():
+    """The known answers of 7.5 do not hinge on Monte Carlo noise: each interval end is well away from 0."""
+    from cartpole_course.rl.stats import bootstrap_diff_ci
+
+    rng = np.random.default_rng(75)
+    cases = [(rng.normal(250, 60, 30), rng.normal(420, 60, 30)), (rng.normal(420, 60, 30), rng.normal(250, 60, 30)),
+             (np.array([120.0, 480.0, 300.0]), np.array([150.0, 500.0, 330.0])),
+             (rng.normal(300, 150, 10).clip(9, 500), rng.normal(280, 150, 10).clip(9, 500))]
+    for a, b in cases:
+        for seed in range(5):
+            ci = bootstrap_diff_ci(a, b, n_boot=2000, seed=seed)
+            assert min(abs(ci.low), abs(ci.high)) > 0.05 * (ci.high - ci.low)
