@@ -20,6 +20,11 @@ parts:
       - file: book/lqr
       - file: book/limits
       - file: book/swingup
+  - caption: "Part III. Learning"
+    numbered: true
+    chapters:
+      - file: book/rl
+      - file: book/rewards
   - caption: Back matter
     chapters:
       - file: book/references
