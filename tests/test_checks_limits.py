@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from checker_contract import checker_contract, stub  # noqa: F401
 
 cp = pytest.importorskip("cvxpy")
 
@@ -103,12 +104,6 @@ def angle_anywhere(policy, params, force_limit):
     return float(theta[ok].max())
 
 
-def stub(message):
-    def fn(*args, **kwargs):
-        raise NotImplementedError(message)
-    return fn
-
-
 CASES = [
     ("clamp_policy", "5.1", clamp_ok,
      [(clamp_upper_only, "below -1"), (clamp_rescaled, "do not rescale"),
@@ -124,35 +119,7 @@ CASES = [
 ]
 
 
-def test_all_lists_the_checkers():
-    assert sorted(limit_checks.__all__) == sorted(name for name, *_ in CASES)
-    for name, *_ in CASES:
-        assert getattr(checks, name) is getattr(limit_checks, name)
-
-
-@pytest.mark.parametrize("name, ex, good, wrongs", CASES, ids=[c[0] for c in CASES])
-def test_correct_answer_passes(name, ex, good, wrongs, capsys):
-    assert getattr(checks, name)(good) is None
-    assert capsys.readouterr().out.startswith(f"✓ Exercise {ex} passed.")
-
-
-@pytest.mark.parametrize(
-    "name, ex, wrong, fragment",
-    [(name, ex, w, frag) for name, ex, _, wrongs in CASES for w, frag in wrongs],
-    ids=[f"{name}-{w.__name__}" for name, _, _, wrongs in CASES for w, _ in wrongs],
-)
-def test_wrong_answer_fails_with_a_useful_message(name, ex, wrong, fragment):
-    with pytest.raises(CheckFailed, match=f"Exercise {ex}") as info:
-        getattr(checks, name)(wrong)
-    assert not isinstance(info.value, NotAttempted)
-    assert fragment in str(info.value)
-    assert "Hint" in str(info.value)
-
-
-@pytest.mark.parametrize("name, ex, good, wrongs", CASES, ids=[c[0] for c in CASES])
-def test_stub_is_not_attempted(name, ex, good, wrongs):
-    with pytest.raises(NotAttempted, match=f"Exercise {ex}"):
-        getattr(checks, name)(stub(f"Exercise {ex}: write it"))
+globals().update(checker_contract(limit_checks, CASES))
 
 
 def test_wrong_return_types_fail_readably():

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from checker_contract import checker_contract, stub  # noqa: F401
 
 from cartpole_course import checks
 from cartpole_course.checks import CheckFailed, NotAttempted
@@ -76,12 +77,6 @@ def tuned_weights_aggressive():
     return np.diag([100.0, 0.1, 1.0, 0.1]), 0.1
 
 
-def stub(message):
-    def fn(*args, **kwargs):
-        raise NotImplementedError(message)
-    return fn
-
-
 CASES = [
     ("scalar_riccati", "4.1", scalar_riccati_ok,
      [(scalar_riccati_cost_form, "wrong sign"), (scalar_riccati_wrong_gain, "opposite sign")]),
@@ -94,35 +89,7 @@ CASES = [
 ]
 
 
-def test_all_lists_the_checkers():
-    assert sorted(lqr_checks.__all__) == sorted(name for name, *_ in CASES)
-    for name, *_ in CASES:
-        assert getattr(checks, name) is getattr(lqr_checks, name)
-
-
-@pytest.mark.parametrize("name, ex, good, wrongs", CASES, ids=[c[0] for c in CASES])
-def test_correct_answer_passes(name, ex, good, wrongs, capsys):
-    assert getattr(checks, name)(good) is None  # printed once, not also returned
-    assert capsys.readouterr().out.startswith(f"✓ Exercise {ex} passed.")
-
-
-@pytest.mark.parametrize(
-    "name, ex, wrong, fragment",
-    [(name, ex, w, frag) for name, ex, _, wrongs in CASES for w, frag in wrongs],
-    ids=[f"{name}-{w.__name__}" for name, _, _, wrongs in CASES for w, _ in wrongs],
-)
-def test_wrong_answer_fails_with_a_useful_message(name, ex, wrong, fragment):
-    with pytest.raises(CheckFailed, match=f"Exercise {ex}") as info:
-        getattr(checks, name)(wrong)
-    assert not isinstance(info.value, NotAttempted)
-    assert fragment in str(info.value)
-    assert "Hint" in str(info.value)
-
-
-@pytest.mark.parametrize("name, ex, good, wrongs", CASES, ids=[c[0] for c in CASES])
-def test_stub_is_not_attempted(name, ex, good, wrongs):
-    with pytest.raises(NotAttempted, match=f"Exercise {ex}"):
-        getattr(checks, name)(stub(f"Exercise {ex}: write it"))
+globals().update(checker_contract(lqr_checks, CASES))
 
 
 def test_wrong_return_types_fail_readably():

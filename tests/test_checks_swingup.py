@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from checker_contract import checker_contract, stub  # noqa: F401
 
 from cartpole_course import CartPoleParams, linearize, lqr, wrap_angle
 from cartpole_course import checks, search
@@ -128,12 +129,6 @@ def swing_up_time_first_pass(extra_reference):
     return swingup_checks.SWING_UP_CASE["expected"] - 3.0
 
 
-def stub(message):
-    def fn(*args, **kwargs):
-        raise NotImplementedError(message)
-    return fn
-
-
 CASES = [
     ("search_reward", "6.1", search_reward_ok,
      [(search_reward_no_bounds, "0 off the track"), (search_reward_strict_edge, "use <="),
@@ -152,35 +147,7 @@ CASES = [
 ]
 
 
-def test_all_lists_the_checkers():
-    assert sorted(swingup_checks.__all__) == sorted(name for name, *_ in CASES)
-    for name, *_ in CASES:
-        assert getattr(checks, name) is getattr(swingup_checks, name)
-
-
-@pytest.mark.parametrize("name, ex, good, wrongs", CASES, ids=[c[0] for c in CASES])
-def test_correct_answer_passes(name, ex, good, wrongs, capsys):
-    assert getattr(checks, name)(good) is None
-    assert capsys.readouterr().out.startswith(f"✓ Exercise {ex} passed.")
-
-
-@pytest.mark.parametrize(
-    "name, ex, wrong, fragment",
-    [(name, ex, w, frag) for name, ex, _, wrongs in CASES for w, frag in wrongs],
-    ids=[f"{name}-{w.__name__}" for name, _, _, wrongs in CASES for w, _ in wrongs],
-)
-def test_wrong_answer_fails_with_a_useful_message(name, ex, wrong, fragment):
-    with pytest.raises(CheckFailed, match=f"Exercise {ex}") as info:
-        getattr(checks, name)(wrong)
-    assert not isinstance(info.value, NotAttempted)
-    assert fragment in str(info.value), str(info.value)
-    assert "Hint" in str(info.value)
-
-
-@pytest.mark.parametrize("name, ex, good, wrongs", CASES, ids=[c[0] for c in CASES])
-def test_stub_is_not_attempted(name, ex, good, wrongs):
-    with pytest.raises(NotAttempted, match=f"Exercise {ex}"):
-        getattr(checks, name)(stub(f"Exercise {ex}: write it"))
+globals().update(checker_contract(swingup_checks, CASES))
 
 
 def test_wrong_return_types_fail_readably():
