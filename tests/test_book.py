@@ -19,41 +19,15 @@ from urllib.parse import unquote, urldefrag, urlparse
 
 import pytest
 import yaml
+from book_support import ON_CI, ROOT, missing, toc_files  # noqa: F401
 
 pytestmark = pytest.mark.book
 
-ROOT = Path(__file__).resolve().parents[1]
 HTML = ROOT / "_build" / "html"
 BOOK_OK = ROOT / "_build" / ".book-ok"
 CHROMIUM = "/usr/bin/chromium"
-ON_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-
-
-def _missing(what: str):
-    """Fail on CI (where `make test` provides everything), skip elsewhere."""
-    if ON_CI:
-        pytest.fail(what)
-    pytest.skip(what)
-
-
-def toc_files() -> list[str]:
-    """Every file of _toc.yml (without suffix), root first."""
-    toc = yaml.safe_load((ROOT / "_toc.yml").read_text(encoding="utf-8"))
-    files = [toc["root"]]
-
-    def walk(entries):
-        for entry in entries or []:
-            if "file" in entry:
-                files.append(entry["file"])
-            walk(entry.get("sections"))
-            walk(entry.get("chapters"))
-
-    walk(toc.get("parts"))
-    walk(toc.get("chapters"))
-    walk(toc.get("sections"))
-    return files
 
 
 TOC = toc_files()
@@ -62,7 +36,7 @@ TOC = toc_files()
 @pytest.fixture(scope="module")
 def built():
     if not (HTML / "index.html").exists():
-        _missing("no _build/html/index.html: run `make book` first")
+        missing("no _build/html/index.html: run `make book` first")
     return HTML
 
 
@@ -128,7 +102,7 @@ def server(built):
 @pytest.fixture(scope="module")
 def browser():
     if not Path(CHROMIUM).exists():
-        _missing(f"{CHROMIUM} is missing (`make chromium` installs it)")
+        missing(f"{CHROMIUM} is missing (`make chromium` installs it)")
     sync_api = pytest.importorskip("playwright.sync_api")
     os.environ.setdefault("PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD", "1")
     with sync_api.sync_playwright() as p:

@@ -26,35 +26,12 @@ from pathlib import Path
 import nbformat
 import pytest
 import yaml
+from book_support import ON_CI, ROOT, missing, toc_files  # noqa: F401
 
 pytestmark = pytest.mark.book
 
-ROOT = Path(__file__).resolve().parents[1]
 BUILD = ROOT / "_build"
 SANITIZE = Path(__file__).resolve().parent / "nbval_sanitize.cfg"
-ON_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
-
-
-def _missing(what: str):
-    if ON_CI:
-        pytest.fail(what)
-    pytest.skip(what)
-
-
-def _toc_files() -> list[str]:
-    toc = yaml.safe_load((ROOT / "_toc.yml").read_text(encoding="utf-8"))
-    files = [toc["root"]]
-
-    def walk(entries):
-        for entry in entries or []:
-            if "file" in entry:
-                files.append(entry["file"])
-            for key in ("chapters", "sections"):
-                walk(entry.get(key))
-
-    for key in ("parts", "chapters", "sections"):
-        walk(toc.get(key))
-    return files
 
 
 def _is_notebook(path: Path) -> bool:
@@ -66,7 +43,7 @@ def _is_notebook(path: Path) -> bool:
 
 def chapter_sources() -> list[Path]:
     out = []
-    for f in _toc_files():
+    for f in toc_files():
         for suffix in (".md", ".ipynb"):
             p = ROOT / f"{f}{suffix}"
             if p.exists() and _is_notebook(p):
@@ -116,7 +93,7 @@ SOLUTIONS = sorted((ROOT / "exercises").glob("*.md"))
 def test_chapter_reruns_identically(src):
     nb = executed_chapter(src)
     if nb is None:
-        _missing(f"no executed copy of {src.relative_to(ROOT)} in {BUILD.name}/: run `make book` first")
+        missing(f"no executed copy of {src.relative_to(ROOT)} in {BUILD.name}/: run `make book` first")
     fd, name = tempfile.mkstemp(prefix=f"_nbval_{src.stem}_", suffix=".ipynb", dir=src.parent)
     os.close(fd)
     copy = Path(name)
@@ -131,7 +108,7 @@ def test_chapter_reruns_identically(src):
 def test_solution_reruns_identically(src):
     notebook = ROOT / "exercises" / "solutions" / f"{src.stem}.ipynb"
     if not notebook.exists():
-        _missing(f"no {notebook.relative_to(ROOT)}: run `make exercises` first")
+        missing(f"no {notebook.relative_to(ROOT)}: run `make exercises` first")
     if not nbformat.read(notebook, as_version=4).metadata.get("cartpole_course", {}).get("executed"):
         pytest.fail(f"{notebook.relative_to(ROOT)} was written without running it; run `make exercises`")
     run_nbval(notebook)
