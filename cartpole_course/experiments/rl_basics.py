@@ -24,13 +24,13 @@ A study's training runs are exactly reproducible: seed k of a configuration is
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
-import joblib
 import numpy as np
 
-from ..rl import ReinforceConfig, StackedPolicy, UniformStreams, random_baseline, run_episodes, train_batched
+from ..rl import ReinforceConfig, StackedPolicy, UniformStreams, random_baseline, run_episodes
+from ..rl.analysis import train_many
 from ..rl.stats import bootstrap_diff_ci, episode_stats, mean_std, mean_std_band, separation_rate
 
 __all__ = [
@@ -127,10 +127,6 @@ def evaluate_policies(policies, n_episodes: int = 100, seed: int = TEST_SEED, *,
 
 
 # -------------------------------------------------------------- training
-def _train(config, seeds):
-    return train_batched(replace(config, progress=False), seeds)
-
-
 def train_configs(configs, seeds, n_jobs: int = 2) -> list:
     """Train every configuration on the same seeds, one configuration per joblib process.
 
@@ -138,12 +134,11 @@ def train_configs(configs, seeds, n_jobs: int = 2) -> list:
     ``configs``. Each configuration's seeds share one batch: a batch costs about
     as much wall time as its slowest seed, so splitting a configuration over
     processes gains little, while running configurations side by side does.
+    This is :func:`cartpole_course.rl.analysis.train_many` with one job per
+    configuration.
     """
-    configs, seeds = list(configs), list(seeds)
-    if n_jobs == 1 or len(configs) == 1:
-        return [_train(c, seeds) for c in configs]
-    jobs = min(len(configs), joblib.cpu_count() if n_jobs < 0 else n_jobs)
-    return joblib.Parallel(n_jobs=jobs)(joblib.delayed(_train)(c, seeds) for c in configs)
+    seeds = list(seeds)
+    return train_many([(c, seeds) for c in configs], n_jobs=n_jobs)
 
 
 @dataclass
