@@ -41,12 +41,6 @@ FIG_10_2_ALPHAS = (0.1, 0.2, 0.5)
 FIG_10_3 = ((1, 0.5), (8, 0.3))  # (n, alpha) of Figure 10.3
 COST_TO_GO_EPISODES = (1, 12, 104, 1000, 9000)  # the panels of Figure 10.1
 
-# The "full" budget of sarsa_mountain_car (20 runs x 200 episodes, cost-to-go up to episode 200) is smaller than
-# the book's figures (100 runs x 500 episodes, cost-to-go after 1, 12, 104, 1000, 9000 episodes): a book-size run,
-# Budget(seeds=100, episodes=500, extra={"cost_to_go_episodes": list(COST_TO_GO_EPISODES)}), about 40 M steps and
-# some 8 CPU minutes, was started and had done 292 CPU seconds in 59 minutes of wall time (8 % of a core left to it
-# on the shared machine) when it had to be stopped. Figure 10.4's sweep (sarsa_sweep) is stored at the book's size.
-
 #: Figure 10.4's sweep: for each n, eight values of alpha x 8 over the part of the axis the book plots.
 SWEEP_ALPHAS = {1: (0.3, 0.45, 0.6, 0.75, 0.9, 1.1, 1.3, 1.6), 2: (0.2, 0.3, 0.45, 0.6, 0.75, 0.9, 1.1, 1.3),
                 4: (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.75, 0.9), 8: (0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7),
@@ -126,7 +120,7 @@ def _verify_mountain_car(stored):
 
 
 @study("sarsa_mountain_car", book=Budget(seeds=5, episodes=100, extra={"cost_to_go_episodes": [1, 12, 104]}),
-       full=Budget(seeds=20, episodes=200, extra={"cost_to_go_episodes": [1, 12, 104, 200]}),
+       full=Budget(seeds=100, episodes=500, extra={"cost_to_go_episodes": list(COST_TO_GO_EPISODES)}),
        chapter=CHAPTER, verify=_verify_mountain_car)
 def run_mountain_car(budget: Budget, out) -> dict:
     """Sutton and Barto Figures 10.1-10.3: MountainCar steps per episode, and cost-to-go snapshots."""
