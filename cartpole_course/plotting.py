@@ -215,6 +215,10 @@ class _CartPoleDrawing:
         self.arrow = None
         self._FancyArrow = FancyArrow
 
+    def moving_artists(self) -> list:
+        """The artists that change from frame to frame."""
+        return [self.cart, self.pole, self.pivot, self.text] + ([self.arrow] if self.arrow is not None else [])
+
     def update(self, state, time=None, force=None) -> list:
         x, _, theta, _ = (float(v) for v in state)
         pole = 2 * self.params.length
@@ -301,8 +305,6 @@ def animate_cartpole(
         Plays in real time (interval ``1000 dt stride`` ms). Show it in a notebook
         with :func:`show_animation`, or write it with :func:`save_gif`.
     """
-    from matplotlib.animation import FuncAnimation
-
     check_params(params)
     s = _as_array(states, "states")
     if s.ndim != 2 or s.shape[-1] != 4 or s.shape[0] < 1:
@@ -329,12 +331,47 @@ def animate_cartpole(
     if title is not None:
         ax.set_title(title, fontsize=9)
     drawing = _CartPoleDrawing(ax, params, show_force=forces is not None)
+    return _cartpole_animation(fig, drawing, s, None if forces is None else f, frames, dt, stride)
 
-    def draw(k):
-        force = None if forces is None or not f.size else float(f[k])
-        return drawing.update(s[k], time=k * dt, force=force)
 
-    return FuncAnimation(fig, draw, frames=frames, interval=1000 * dt * stride, blit=False)
+def _cartpole_animation(fig, drawing, states, forces, frames, dt, stride):
+    """A :class:`CartPoleAnimation` (built here so that matplotlib is imported only when it is needed)."""
+    from matplotlib.animation import FuncAnimation
+
+    class CartPoleAnimation(FuncAnimation):
+        """A FuncAnimation of one trajectory that can also render its frames fast, by blitting.
+
+        matplotlib's ``to_jshtml`` redraws the whole figure twice per frame (once to
+        advance, once to save). :meth:`frame_images` draws the still parts once and
+        then only the cart, pole, arrow and caption per frame.
+        """
+
+        def draw(self, k):
+            force = None if forces is None or not forces.size else float(forces[k])
+            return drawing.update(states[k], time=k * dt, force=force)
+
+        def frame_images(self) -> list:
+            """The frames, a list of RGB arrays of shape (height, width, 3), uint8."""
+            moving = drawing.moving_artists()
+            for a in moving:
+                a.set_animated(True)
+            try:
+                canvas = fig.canvas
+                canvas.draw()  # the still parts only: animated artists are left out
+                background = canvas.copy_from_bbox(fig.bbox)
+                images = []
+                for k in frames:
+                    canvas.restore_region(background)
+                    for a in self.draw(k):
+                        drawing.ax.draw_artist(a)
+                    images.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
+            finally:
+                for a in drawing.moving_artists():
+                    a.set_animated(False)
+            return images
+
+    anim = CartPoleAnimation(fig, lambda k: anim.draw(k), frames=frames, interval=1000 * dt * stride, blit=False)
+    return anim
 
 
 def _check_animation(anim):
@@ -397,8 +434,47 @@ def show_animation(anim, default_mode: str = "once"):
     _check_animation(anim)
     if default_mode not in ("once", "loop", "reflect"):
         raise ValueError(f"default_mode must be 'once', 'loop' or 'reflect', got {default_mode!r}")
-    html = anim.to_jshtml(default_mode=default_mode)
+    frame_images = getattr(anim, "frame_images", None)
+    if callable(frame_images):  # an animate_cartpole animation: blitted frames, one PNG each
+        html = _jshtml(frame_images(), anim._fig, 1000.0 / anim._interval, default_mode)
+    else:
+        html = anim.to_jshtml(default_mode=default_mode)
     # matplotlib links Font Awesome 4 from a CDN; the book's theme bundles its
     # own Font Awesome, and the book must load nothing from outside.
     html = re.sub(r'<link rel="stylesheet"\s+href="https?://[^"]*">\s*', "", html)
     return HTML(html)
+
+
+def _png(image) -> bytes:
+    import io
+
+    from PIL import Image
+
+    out = io.BytesIO()
+    Image.fromarray(image).save(out, format="png", compress_level=3)
+    return out.getvalue()
+
+
+def _jshtml(images, fig, fps, default_mode) -> str:
+    """matplotlib's JavaScript player (its HTMLWriter, frames embedded) around ready-made frames."""
+    import tempfile
+
+    from matplotlib.animation import HTMLWriter
+
+    class _OnePNG:  # stands in for the figure while the writer "saves" one ready frame
+        def __init__(self, png):
+            self.png = png
+
+        def savefig(self, f, **kwargs):
+            f.write(self.png)
+
+    writer = HTMLWriter(fps=fps, embed_frames=True, default_mode=default_mode)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "animation.html"
+        writer.setup(fig, path, dpi=fig.dpi)
+        for image in images:
+            writer.fig = _OnePNG(_png(image))
+            writer.grab_frame()
+        writer.fig = fig
+        writer.finish()
+        return path.read_text(encoding="utf-8")

@@ -93,6 +93,33 @@ def test_show_animation(rollout):
     assert "http://" not in html.data and "https://" not in html.data
 
 
+def _embedded_frames(html: str) -> list:
+    import base64
+    import io
+    import re
+
+    found = re.findall(r'data:image/png;base64,([^"]*)"', html)
+    return [np.asarray(Image.open(io.BytesIO(base64.b64decode(b.replace("\\n", "")))).convert("RGB")) for b in found]
+
+
+def test_show_animation_draws_what_matplotlib_draws(rollout):
+    # show_animation blits (the still parts drawn once); matplotlib's to_jshtml redraws
+    # whole figures. Same frames, same player; pixels differ only where the cart
+    # meets the track line (drawing order), far below 1 % of the picture.
+    states, forces = rollout.states[:, 0], rollout.forces[:, 0]
+    anim = animate_cartpole(states, forces=forces, stride=2)
+    ours = show_animation(anim, default_mode="loop").data
+    assert not any(a.get_animated() for a in anim._fig.axes[0].get_children())  # left as it found them
+    theirs = animate_cartpole(states, forces=forces, stride=2).to_jshtml(default_mode="loop")
+    a, b = _embedded_frames(ours), _embedded_frames(theirs)
+    assert len(a) == len(b) == 7  # 13 states, every 2nd
+    for mine, reference in zip(a, b):
+        assert mine.shape == reference.shape == (200, 480, 3)
+        differ = np.any(np.abs(mine.astype(int) - reference.astype(int)) > 8, axis=-1)
+        assert differ.mean() < 0.01
+    assert 'checked' in ours and ours.count("<script") == theirs.count("<script")
+
+
 @pytest.mark.parametrize(
     "call, exc, match",
     [
