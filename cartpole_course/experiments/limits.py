@@ -11,22 +11,23 @@ controller, so OSQP's warm start never carries from one row to another and any
 row can be recomputed alone, exactly.
 
 Files: ``mpc.npz`` with ``theta`` (n,), ``theta_dot`` (n,), ``success`` (n, n)
-[θ index, θ̇ index], ``fallbacks`` (n,) per row, ``line_theta`` (m,),
-``line_success`` (m,).
+[θ index, θ̇ index], ``left_track`` (n, n), ``final_states`` (n, n, 4),
+``fallbacks`` (n,) per row, ``line_theta`` (m,), ``line_success`` (m,).
+:func:`stored_basin` turns them back into a :class:`~cartpole_course.basins.BasinResult`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..basins import basin_of_attraction
+from ..basins import BasinResult, basin_of_attraction
 from ..lqr import upright_discrete_system
 from ..mpc import MPCController
 from ..params import CartPoleParams
 from ._study import Budget, Check, study
 
 __all__ = ["BASIN_STEPS", "FORCE_LIMIT", "LINE_END", "LINE_STEP", "WINDOW", "mpc_controller", "mpc_line_state",
-           "mpc_row", "window"]
+           "mpc_row", "stored_basin", "window"]
 
 PARAMS = CartPoleParams.blog()
 FORCE_LIMIT = 1.0  # N, the blog's actuator limit
@@ -50,16 +51,26 @@ def window(n: int) -> tuple:
 
 
 def mpc_row(theta: float, theta_dot) -> tuple:
-    """One row of the map, a new MPC: (success (k,) bool, the MPC's fallbacks)."""
+    """One row of the map, a new MPC: (its BasinResult, 1 x k, and the MPC's fallbacks)."""
     ctl = mpc_controller()
     basin = basin_of_attraction(ctl, [float(theta)], theta_dot, PARAMS, steps=BASIN_STEPS,
                                 force_limit=FORCE_LIMIT, vectorized=False)
-    return basin.success[0], ctl.n_fallback
+    return basin, ctl.n_fallback
 
 
 def mpc_line_state(theta: float) -> bool:
     """Whether the MPC (a new one) recovers from rest at angle theta (rad)."""
-    return bool(mpc_row(theta, [0.0])[0][0])
+    return bool(mpc_row(theta, [0.0])[0].success[0, 0])
+
+
+def stored_basin(stored) -> BasinResult:
+    """The stored map as a BasinResult (``elapsed``: the study's wall time)."""
+    a, cfg = stored.arrays("mpc"), stored.summary["config"]
+    return BasinResult(theta_grid=a["theta"], theta_dot_grid=a["theta_dot"], success=a["success"],
+                       left_track=a["left_track"], final_states=a["final_states"],
+                       area_fraction=float(a["success"].mean()), steps=cfg["steps"], hold_steps=cfg["hold_steps"],
+                       tol=np.asarray(cfg["tol"]), force_limit=cfg["force_limit"],
+                       elapsed=float(stored.summary["wall_seconds"]))
 
 
 def _verify(stored):
@@ -70,7 +81,9 @@ def _verify(stored):
     edge = int(np.argmin(a["line_success"])) if not a["line_success"].all() else len(a["line_success"])
     near = [i for i in (edge - 1, edge) if 0 <= i < len(a["line_theta"])]
     line = np.array([mpc_line_state(a["line_theta"][i]) for i in near])
-    return [Check(f"the map's row theta = {a['theta'][mid]:g} rad", a["success"][mid], row),
+    return [Check(f"the map's row theta = {a['theta'][mid]:g} rad: success", a["success"][mid], row.success[0]),
+            Check(f"the map's row theta = {a['theta'][mid]:g} rad: final states", a["final_states"][mid],
+                  row.final_states[0]),
             Check("the line's two states at its edge", a["line_success"][near], line)]
 
 
@@ -81,15 +94,20 @@ def run(budget: Budget, out) -> dict:
     """The MPC's basin on the chapter's window, row by row, and on the line from rest."""
     theta, theta_dot = window(int(budget["n"]))
     rows = [mpc_row(t, theta_dot) for t in theta]
-    success = np.stack([r[0] for r in rows])
-    fallbacks = np.array([r[1] for r in rows])
+    success = np.concatenate([r.success for r, _ in rows])
+    left_track = np.concatenate([r.left_track for r, _ in rows])
+    final_states = np.concatenate([r.final_states for r, _ in rows])
+    fallbacks = np.array([f for _, f in rows])
     line_theta = np.arange(0.0, float(budget["line_end"]) + LINE_STEP / 2, LINE_STEP)
     line_success = np.array([mpc_line_state(t) for t in line_theta])
-    np.savez_compressed(out / "mpc.npz", theta=theta, theta_dot=theta_dot, success=success, fallbacks=fallbacks,
+    np.savez_compressed(out / "mpc.npz", theta=theta, theta_dot=theta_dot, success=success, left_track=left_track,
+                        final_states=final_states, fallbacks=fallbacks,
                         line_theta=line_theta, line_success=line_success)
     first_fail = int(np.argmax(~line_success)) if (~line_success).any() else len(line_success)
     edge = float(line_theta[first_fail - 1]) if first_fail else 0.0  # as BasinResult.edge
+    first = rows[0][0]
     return {"config": {"window": dict(WINDOW), "horizon": 50, "steps": BASIN_STEPS, "force_limit": FORCE_LIMIT,
+                       "hold_steps": int(first.hold_steps), "tol": np.asarray(first.tol).tolist(),
                        "params": "CartPoleParams.blog()", "line_step": LINE_STEP, "line_end": float(budget["line_end"]),
                        "controller": "MPCController(N=50, terminal_reward='lqr', backend='osqp'), a new one per row"},
             "seeds": [], "metrics": {"area_fraction": float(success.mean()), "fallbacks": int(fallbacks.sum()),
