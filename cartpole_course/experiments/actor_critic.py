@@ -14,15 +14,17 @@
     share the task are trained in one batch
     (:func:`cartpole_course.rl.actor_critic_batched.train_configs`).
 
-The sensitivity check of the choices the blog leaves open (the force F and
-the start distribution, :data:`SENSITIVITY`) is not a stored study: the
-machine's CPU ran out, and the chapter runs it live at a small size.
+``ac_sensitivity``
+    The choices the blog leaves open, the force F and the start distribution
+    (:data:`SENSITIVITY`): the stabilised run with one of them changed, each
+    trained and tested on its own task (5 configurations, 3 seeds each, the
+    ablation's size). It holds its own full configuration, "F=10, start ±0.05".
 
 Every study stores, per configuration, the per-epoch curves of each seed
 (:data:`cartpole_course.rl.actor_critic.EPOCH_FIELDS`), the final networks,
 and a test of each final policy with the one evaluator
 (:func:`cartpole_course.rl.evaluate_policies`) on the package's test episodes
-of the blog's task (:func:`test_policies`). Seed k of a configuration is
+of the configuration's own task (:func:`test_policies`). Seed k of a configuration is
 ``cartpole_course.rl.train_actor_critic(config, seed=k)``, so ``verify``
 trains seed 0's first epochs again and compares.
 """
@@ -210,4 +212,15 @@ def run_ablation(budget: Budget, out) -> dict:
     """The stabilised actor-critic with one fix removed at a time, full size, S seeds each."""
     res = _run_configs(list(ABLATION), budget, out)
     return {"config": {"configs": res["configs"], "test_seed": TEST_SEED, "full_configuration": "stabilised"},
+            "seeds": res["seeds"], "metrics": res["metrics"]}
+
+
+@study("ac_sensitivity", book=Budget(seeds=2, episodes=10, max_episode_steps=200, test_episodes=10, test_steps=200,
+                                     extra=dict(rollouts=8)),
+       full=_STORED.replace(**_SMALL),
+       chapter="ch-actor-critic", verify=_verify)
+def run_sensitivity(budget: Budget, out) -> dict:
+    """The stabilised actor-critic with another force or start distribution, each tested on its own task."""
+    res = _run_configs(list(SENSITIVITY), budget, out)
+    return {"config": {"configs": res["configs"], "test_seed": TEST_SEED, "full_configuration": "F=10, start ±0.05"},
             "seeds": res["seeds"], "metrics": res["metrics"]}
