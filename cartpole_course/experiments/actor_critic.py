@@ -17,8 +17,8 @@
 ``ac_sensitivity``
     The choices the blog leaves open, the force F and the start distribution
     (:data:`SENSITIVITY`): the stabilised run with one of them changed, each
-    trained and tested on its own task (5 configurations, 3 seeds each, the
-    ablation's size). It holds its own full configuration, "F=10, start ±0.05".
+    trained and tested on its own task (5 configurations, 5 seeds each, the
+    size of ``ac_blog``). It holds its own full configuration, "F=10, start ±0.05".
 
 Every study stores, per configuration, the per-epoch curves of each seed
 (:data:`cartpole_course.rl.actor_critic.EPOCH_FIELDS`), the final networks,
@@ -217,7 +217,7 @@ def run_ablation(budget: Budget, out) -> dict:
 
 @study("ac_sensitivity", book=Budget(seeds=2, episodes=10, max_episode_steps=200, test_episodes=10, test_steps=200,
                                      extra=dict(rollouts=8)),
-       full=_STORED.replace(**_SMALL),
+       full=_STORED,
        chapter="ch-actor-critic", verify=_verify)
 def run_sensitivity(budget: Budget, out) -> dict:
     """The stabilised actor-critic with another force or start distribution, each tested on its own task."""
