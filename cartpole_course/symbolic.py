@@ -28,11 +28,21 @@ is the closed form Gymnasium and the blog posts use (seed ``000``, the
 blog post "Cart Pole Controllers"), which report ``003`` also derives from a Lagrangian with a uniform
 rod. Results are derived once per process and cached; they are immutable sympy
 objects.
+
+Solving and simplifying takes seconds, and every process that linearises needs
+it, so :func:`equations_of_motion` also keeps its result on disk (see
+:func:`cache_dir`), keyed by this file's source and sympy's version: a changed
+derivation or another sympy derives afresh. :func:`derive_equations_of_motion`
+always derives.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
+import os
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import sympy as sp
@@ -47,7 +57,7 @@ __all__ = [
     "cart_kinetic_energy", "pole_translational_kinetic_energy",
     "pole_rotational_kinetic_energy", "kinetic_energy", "potential_energy",
     "lagrangian", "total_time_derivative", "euler_lagrange_equations",
-    "equations_of_motion", "gymnasium_closed_form", "difference_from_gymnasium",
+    "equations_of_motion", "derive_equations_of_motion", "cache_dir", "gymnasium_closed_form", "difference_from_gymnasium",
     "state_derivative", "jacobians", "upright_jacobians", "blog_upright_jacobians",
     "as_numpy_function", "to_latex", "latex_derivation",
 ]
@@ -200,6 +210,47 @@ def euler_lagrange_equations() -> tuple:
     )
 
 
+def derive_equations_of_motion() -> tuple:
+    """:func:`equations_of_motion`, derived now (sympy's solve and simplify), never read from a cache."""
+    sol = sp.solve(euler_lagrange_equations(), _ACCELS, dict=True)
+    if len(sol) != 1:  # pragma: no cover - the system is linear with a unique solution
+        raise RuntimeError(f"expected one solution of the Euler-Lagrange equations, got {sol}")
+    return tuple(sp.simplify(sol[0][a]) for a in _ACCELS)
+
+
+def cache_dir() -> Path:
+    """Where derived expressions are kept: ``$CARTPOLE_COURSE_CACHE``, else ``$XDG_CACHE_HOME/cartpole_course``
+    (``~/.cache/cartpole_course``). Nothing breaks if it cannot be written: the result is then derived each time."""
+    if os.environ.get("CARTPOLE_COURSE_CACHE"):
+        return Path(os.environ["CARTPOLE_COURSE_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "cartpole_course"
+
+
+def _cache_file(name: str) -> Path:
+    key = hashlib.sha256(Path(__file__).read_bytes() + sp.__version__.encode()).hexdigest()[:16]
+    return cache_dir() / f"{name}-{key}.srepr"
+
+
+def _read_cached(name: str):
+    try:
+        text = _cache_file(name).read_text(encoding="utf-8")
+        value = tuple(sp.sympify(line, locals=vars(sp)) for line in text.splitlines())
+    except (OSError, ValueError, TypeError, SyntaxError, sp.SympifyError):
+        return None
+    return value if len(value) == 2 else None
+
+
+def _write_cached(name: str, exprs) -> None:
+    path = _cache_file(name)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, encoding="utf-8") as f:
+            f.write("\n".join(sp.srepr(e) for e in exprs))
+        os.replace(f.name, path)  # atomic: a reader sees the whole file or none
+    except OSError:
+        pass
+
+
 @functools.lru_cache(maxsize=None)
 def equations_of_motion() -> tuple:
     r"""The accelerations solved from the Lagrangian, as ``(x_ddot, theta_ddot)``.
@@ -218,12 +269,16 @@ def equations_of_motion() -> tuple:
     Returns
     -------
     tuple of two sympy expressions
-        :math:`\ddot x` (m/s²) and :math:`\ddot\theta` (rad/s²), simplified.
+        :math:`\ddot x` (m/s²) and :math:`\ddot\theta` (rad/s²), simplified:
+        :func:`derive_equations_of_motion`'s result, read from :func:`cache_dir`
+        when an earlier process derived it with this source and this sympy.
     """
-    sol = sp.solve(euler_lagrange_equations(), _ACCELS, dict=True)
-    if len(sol) != 1:  # pragma: no cover - the system is linear with a unique solution
-        raise RuntimeError(f"expected one solution of the Euler-Lagrange equations, got {sol}")
-    return tuple(sp.simplify(sol[0][a]) for a in _ACCELS)
+    cached = _read_cached("equations_of_motion")
+    if cached is not None:
+        return cached
+    derived = derive_equations_of_motion()
+    _write_cached("equations_of_motion", derived)
+    return derived
 
 
 @functools.lru_cache(maxsize=None)

@@ -88,3 +88,22 @@ def test_bad_inputs():
         f([0.0, 1.0])
     with pytest.raises(TypeError, match="params must be a CartPoleParams"):
         f([0.0, 1.0, 0.0, 0.0], 0.0, {"length": 1.0})
+
+
+def test_equations_of_motion_from_the_disk_cache_are_the_derived_ones(tmp_path, monkeypatch):
+    monkeypatch.setenv("CARTPOLE_COURSE_CACHE", str(tmp_path))
+    derived = S.derive_equations_of_motion()
+    S._write_cached("equations_of_motion", derived)
+    files = list(tmp_path.glob("equations_of_motion-*.srepr"))
+    assert len(files) == 1  # keyed by this source and sympy's version
+    assert S._read_cached("equations_of_motion") == derived  # structurally identical, not just equal
+    files[0].write_text("not sympy (")  # a damaged file is ignored: derive again
+    assert S._read_cached("equations_of_motion") is None
+
+
+def test_equations_of_motion_work_without_a_writable_cache(tmp_path, monkeypatch):
+    blocked = tmp_path / "a-file"
+    blocked.write_text("")
+    monkeypatch.setenv("CARTPOLE_COURSE_CACHE", str(blocked / "cache"))  # cannot be created
+    S._write_cached("equations_of_motion", S.derive_equations_of_motion())  # no error
+    assert S._read_cached("equations_of_motion") is None

@@ -162,6 +162,7 @@ def _lagrangian_problem():
 @answers(
     "cartpole_course.symbolic.euler_lagrange_equations",
     "cartpole_course.symbolic.equations_of_motion",
+    "cartpole_course.symbolic.derive_equations_of_motion",
     "cartpole_course.symbolic.gymnasium_closed_form",
     "cartpole_course.symbolic.state_derivative",
 )
