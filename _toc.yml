@@ -25,6 +25,10 @@ parts:
     chapters:
       - file: book/rl
       - file: book/rewards
+  - caption: "Part IV. Control against learning"
+    numbered: true
+    chapters:
+      - file: book/comparison
   - caption: Back matter
     chapters:
       - file: book/references

@@ -307,7 +307,7 @@ class _OSQPDirect:
     _STATUS = {"solved": "optimal", "solved inaccurate": "optimal_inaccurate",
                "primal infeasible": "infeasible", "primal infeasible inaccurate": "infeasible"}
 
-    def __init__(self, sp: _Spec):
+    def __init__(self, sp: _Spec, warm_start: bool = True):
         import osqp
         import scipy.sparse as sparse
 
@@ -319,7 +319,7 @@ class _OSQPDirect:
         A = sparse.csc_matrix(np.vstack([np.eye(N), G]))
         self.solver = osqp.OSQP()
         self.solver.setup(P=sparse.csc_matrix(np.triu(2 * H)), q=np.zeros(N), A=A, l=self.lo, u=self.hi,
-                          verbose=False, warm_starting=True, **_OPTIONS["OSQP"])
+                          verbose=False, warm_starting=bool(warm_start), **_OPTIONS["OSQP"])
 
     def solve(self, s0):
         t = time.perf_counter()
@@ -346,7 +346,9 @@ class MPCController:
         (``benchmarks/bench_mpc.py``); for long horizons use
         ``solver="CLARABEL", formulation="sparse"``.
     warm_start : bool
-        Start the solver from the previous solution (OSQP uses it).
+        Start the solver from the previous solution (OSQP uses it, with either
+        backend). Without it every solve starts afresh, so a state's action
+        does not depend on the states solved before it.
     shortcut : bool
         If the *unconstrained* finite-horizon LQR plan from a state already
         satisfies every limit, it is the QP's optimum (optimal for a
@@ -400,7 +402,7 @@ class MPCController:
             raise ValueError(f"backend must be 'cvxpy' or 'osqp', got {backend!r}")
         self.backend = backend
         if backend == "osqp":
-            self.problem, self._osqp = None, _OSQPDirect(sp)
+            self.problem, self._osqp = None, _OSQPDirect(sp, self.warm_start)
         else:
             self.problem, self._s0, self._a = _build_problem(sp)
             if not self.problem.is_dpp():  # pragma: no cover - guarded by the tests

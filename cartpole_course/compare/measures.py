@@ -1,0 +1,163 @@
+r"""The leader table's measures, their bootstrap intervals over the shared states, and the best of each column.
+
+Every measure of a contestant on a trial is a ratio of sums over its episodes,
+:math:`\sum_e n_e / \sum_e d_e`, where :math:`n_e` and :math:`d_e` add up the
+contestant's members (its trained seeds) on episode e. Success rate: ``n_e`` =
+successes, ``d_e`` = members; settling time: ``n_e`` = the settling times of the
+members that settled, ``d_e`` = how many did. The confidence interval resamples
+the *episodes* (the shared initial states) with replacement, the same
+resamples for every contestant (Efron and Tibshirani 1993, percentile
+interval). The best value of each column is found by :func:`best_rows`, never
+marked by hand.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["BALANCE_COLUMNS", "SWINGUP_COLUMNS", "Column", "Estimate", "best_rows", "estimate", "format_table",
+           "summarize"]
+
+
+@dataclass(frozen=True)
+class Column:
+    """A measure: a name, its unit, how to read it off :class:`~cartpole_course.compare.arena.Episodes`."""
+
+    key: str
+    label: str
+    better: str
+    """"max" or "min"."""
+    fmt: str
+    scale: float = 1.0
+
+    def parts(self, ep, dt: float):
+        """Per-episode numerators and denominators, shape (E,) each."""
+        M = ep.lengths.shape[0]
+        ones = np.full(ep.lengths.shape[1], float(M))
+        if self.key == "success":
+            return ep.success.sum(0).astype(float), ones
+        if self.key == "steps":
+            return ep.lengths.sum(0).astype(float), ones
+        if self.key == "settled":
+            return (ep.settle_step >= 0).sum(0).astype(float), ones
+        if self.key == "settling_time":
+            ok = ep.settle_step >= 0
+            return np.where(ok, ep.settle_step * dt, 0.0).sum(0), ok.sum(0).astype(float)
+        if self.key == "upright_time":
+            ok = ep.upright_step >= 0
+            return np.where(ok, ep.upright_step * dt, 0.0).sum(0), ok.sum(0).astype(float)
+        if self.key in ("peak_force", "rms_force", "centre_fraction"):
+            return getattr(ep, self.key).sum(0).astype(float), ones
+        raise ValueError(f"unknown measure {self.key!r}")
+
+
+#: The balance trials' columns.
+BALANCE_COLUMNS = (
+    Column("success", "success %", "max", "{:.1f}", 100.0),
+    Column("steps", "steps survived", "max", "{:.1f}"),
+    Column("settled", "settled %", "max", "{:.1f}", 100.0),
+    Column("settling_time", "settling time (s)", "min", "{:.2f}"),
+    Column("peak_force", "peak |F| (N)", "min", "{:.2f}"),
+    Column("rms_force", "RMS F (N)", "min", "{:.2f}"),
+    Column("centre_fraction", "|x| <= 0.25 m %", "max", "{:.1f}", 100.0),
+)
+#: The swing-up trial's columns.
+SWINGUP_COLUMNS = (
+    Column("success", "success %", "max", "{:.1f}", 100.0),
+    Column("upright_time", "time to upright (s)", "min", "{:.2f}"),
+    Column("peak_force", "peak |F| (N)", "min", "{:.2f}"),
+    Column("rms_force", "RMS F (N)", "min", "{:.2f}"),
+)
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A measure's value and its 95 % bootstrap interval (NaN where nothing was measured)."""
+
+    value: float
+    low: float
+    high: float
+
+    def as_list(self) -> list:
+        return [self.value, self.low, self.high]
+
+
+def _resamples(n_episodes: int, n_boot: int, seed: int) -> np.ndarray:
+    return np.random.default_rng(seed).integers(0, n_episodes, size=(n_boot, n_episodes))
+
+
+def estimate(num, den, resamples=None, scale: float = 1.0) -> Estimate:
+    """``sum(num) / sum(den)`` and its percentile interval over ``resamples`` (B, E) of the episodes."""
+    num, den = np.asarray(num, dtype=float), np.asarray(den, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        value = num.sum() / den.sum() if den.sum() > 0 else np.nan
+        if resamples is None:
+            return Estimate(scale * value, np.nan, np.nan)
+        boot = num[resamples].sum(1) / den[resamples].sum(1)
+    boot = boot[np.isfinite(boot)]
+    if not boot.size:
+        return Estimate(scale * value, np.nan, np.nan)
+    low, high = np.percentile(boot, [2.5, 97.5])
+    return Estimate(scale * value, scale * low, scale * high)
+
+
+def summarize(ep, dt: float, columns=BALANCE_COLUMNS, n_boot: int = 2000, seed: int = 0) -> dict:
+    """Every column's :class:`Estimate` for one contestant's :class:`~cartpole_course.compare.arena.Episodes`.
+
+    ``seed`` fixes the bootstrap resamples; the same seed gives every
+    contestant of a trial the same resampled sets of states.
+    """
+    res = _resamples(ep.lengths.shape[1], n_boot, seed) if n_boot else None
+    return {c.key: estimate(*c.parts(ep, dt), res, c.scale) for c in columns}
+
+
+def best_rows(summaries: dict, columns=BALANCE_COLUMNS, exclude=()) -> dict:
+    """For each column, the names of the rows with the best value (ties: every row within 1e-9).
+
+    Parameters
+    ----------
+    summaries : dict
+        name -> {column key -> Estimate}, from :func:`summarize`.
+    exclude : sequence of str
+        Rows that do not compete (a reference row).
+    """
+    out = {}
+    for c in columns:
+        vals = {n: s[c.key].value for n, s in summaries.items() if n not in exclude and np.isfinite(s[c.key].value)}
+        if not vals:
+            out[c.key] = []
+            continue
+        best = max(vals.values()) if c.better == "max" else min(vals.values())
+        out[c.key] = [n for n, v in vals.items() if abs(v - best) <= 1e-9 * max(1.0, abs(best))]
+    return out
+
+
+def format_table(summaries: dict, columns=BALANCE_COLUMNS, missing=(), exclude=(), ci: bool = True) -> str:
+    """The leader table as text: value [low, high] per cell, ``*`` on the best of each column.
+
+    ``missing`` lists :class:`~cartpole_course.compare.contestants.Missing` rows
+    (printed with their reason); ``exclude`` rows are shown but do not compete.
+    """
+    best = best_rows(summaries, columns, exclude)
+    name_w = max([len(n) for n in summaries] + [len(m.name) for m in missing] + [10]) + 2
+
+    def cell(c, est, mark):
+        if not np.isfinite(est.value):
+            return "-"
+        text = c.fmt.format(est.value)
+        if ci and np.isfinite(est.low):
+            text += f" [{c.fmt.format(est.low)}, {c.fmt.format(est.high)}]"
+        return text + ("*" if mark else "")
+
+    rows = [[n] + [cell(c, s[c.key], n in best[c.key]) for c in columns] for n, s in summaries.items()]
+    header = ["contestant"] + [c.label for c in columns]
+    widths = [name_w] + [max(len(header[i + 1]), *(len(r[i + 1]) for r in rows)) + 2 for i in range(len(columns))]
+    lines = ["".join(h.ljust(w) if i == 0 else h.rjust(w) for i, (h, w) in enumerate(zip(header, widths)))]
+    for r in rows:
+        lines.append("".join(v.ljust(w) if i == 0 else v.rjust(w) for i, (v, w) in enumerate(zip(r, widths))))
+    for m in missing:
+        lines.append(m.name.ljust(name_w) + m.reason)
+    lines.append("* best of the column" + (f" (not competing: {', '.join(exclude)})" if exclude else ""))
+    return "\n".join(lines)

@@ -1,0 +1,247 @@
+"""Part IV's studies: every contestant on the same plant, and a linear policy learned model-free.
+
+``python -m cartpole_course.experiments NAME --full`` stores each in ``results/NAME``:
+
+``lqr_learning``
+    Basic random search (Mania et al. 2018) and linear-Gaussian REINFORCE learn
+    a = K s on the simulator's quadratic-cost problem, S seeds each; the
+    certainty-equivalent design (Recht 2019) fits the model to N steps. Each
+    gain is judged against the LQR gain K_inf by its distance and its exact
+    cost on the linear model (:mod:`cartpole_course.compare.linear`).
+``comparison``
+    Every contestant of the registry (:mod:`cartpole_course.compare.contestants`)
+    that has landed, through the one harness (:func:`cartpole_course.compare.run`):
+    balance from Gymnasium's starts and from wider ones, the basin grid,
+    swing-up from hanging, the robustness sweeps, and the cost of a decision.
+    It reads ``results/variance`` and ``results/lqr_learning``; run it after them,
+    and again when a chapter with a new contestant lands.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..compare import (BALANCE_COLUMNS, CHANGES, SWINGUP_COLUMNS, Episodes, Plant, QuadraticTask, balance_trial,
+                       build_contestants, decision_time, exact_cost, gain_distance, get_entry, grid_trial,
+                       identify_and_design, lines_of_code, run, summarize, sweep, swingup_trial)
+from ._study import Budget, Check, study
+
+__all__ = ["ARRAY_TYPES", "LEARNING", "TRIALS", "episodes_from", "judge_gains", "key", "learning_configs",
+           "make_trials"]
+
+# ------------------------------------------------------------ lqr_learning
+#: The learners' settings (tuned once on seeds 100-103, then fixed; see the chapter).
+LEARNING = {
+    "random_search": dict(directions=8, step_size=1.0, noise=0.3),
+    "linear_reinforce": dict(episodes=16, sigma=2.0, learning_rate=0.5),
+}
+
+
+def learning_configs(iterations: int, horizon: int = 500):
+    """The two learners' configurations for ``iterations`` updates."""
+    from ..rl.linear_reinforce import LinearReinforceConfig
+    from ..rl.random_search import RandomSearchConfig
+
+    return (RandomSearchConfig(iterations=iterations, horizon=horizon, **LEARNING["random_search"]),
+            LinearReinforceConfig(iterations=iterations, horizon=horizon, **LEARNING["linear_reinforce"]))
+
+
+def judge_gains(gains, task: QuadraticTask):
+    """Relative cost gap (C(K) - C*) / C* and distance to K_inf of gains (..., 4) (the judge knows the model)."""
+    Ts, Ta = task.linear_model()
+    Q, sigma0 = task.q * np.eye(4), task.start_covariance
+    K_inf = task.optimal_gain()
+    c_star = exact_cost(K_inf, Ts, Ta, Q, task.r, sigma0)
+    flat = np.asarray(gains, dtype=float).reshape(-1, 4)
+    costs = np.array([exact_cost(k, Ts, Ta, Q, task.r, sigma0) if np.all(np.isfinite(k)) else np.inf
+                      for k in flat])
+    shape = np.shape(gains)[:-1]
+    return (costs / c_star - 1.0).reshape(shape), gain_distance(gains, K_inf).reshape(shape)
+
+
+def _first_below(gap, env_steps, level):
+    """Per seed: environment steps when the gap first falls to ``level`` and stays below it (None: never)."""
+    out = []
+    for row in gap:
+        above = np.flatnonzero(~(row <= level))
+        k = 0 if not above.size else above[-1] + 1
+        out.append(int(env_steps[k]) if k < row.size else None)
+    return out
+
+
+def _identify(task, steps_list, seeds):
+    gains = np.full((len(steps_list), len(seeds), 4), np.nan)
+    for i, n in enumerate(steps_list):
+        for j, s in enumerate(seeds):
+            gains[i, j] = identify_and_design(task, n, np.random.default_rng((s, 5)))[0]
+    return gains
+
+
+def _verify_learning(stored):
+    from ..rl import linear_reinforce, random_search
+
+    a = stored.arrays("lqr_learning")
+    rs_cfg, lr_cfg = learning_configs(3)
+    rs = random_search.train(rs_cfg, seeds=[0])
+    lr = linear_reinforce.train(lr_cfg, seeds=[0])
+    task = QuadraticTask()
+    n = int(a["identify_steps"][0])
+    ident = identify_and_design(task, n, np.random.default_rng((0, 5)))[0]
+    return [Check("random search, seed 0, first 3 iterations", a["random_search_gains"][0, :4], rs.gains[0]),
+            Check("linear REINFORCE, seed 0, first 3 iterations", a["linear_reinforce_gains"][0, :4], lr.gains[0]),
+            Check(f"certainty equivalence, seed 0, {n} steps", a["identify_gains"][0, 0], ident)]
+
+
+@study("lqr_learning", book=Budget(seeds=2, episodes=20, extra={"identify_steps": [100, 1000]}),
+       full=Budget(seeds=10, episodes=600, extra={"identify_steps": [50, 100, 200, 500, 1000, 2000, 5000, 10000]}),
+       chapter="ch-comparison", verify=_verify_learning)
+def run_lqr_learning(budget: Budget, out) -> dict:
+    """Learn a = K s model-free (random search, linear REINFORCE) and from a fitted model; judge against K_inf."""
+    from ..rl import linear_reinforce, random_search
+
+    seeds = list(range(budget.seeds))
+    task = QuadraticTask()
+    rs_cfg, lr_cfg = learning_configs(budget.episodes)
+    results = {"random_search": random_search.train(rs_cfg, seeds=seeds),
+               "linear_reinforce": linear_reinforce.train(lr_cfg, seeds=seeds)}
+    arrays, metrics = {}, {}
+    for name, res in results.items():
+        gap, dist = judge_gains(res.gains, task)
+        arrays.update({f"{name}_gains": res.gains, f"{name}_env_steps": res.env_steps,
+                       f"{name}_final_gains": res.final_gains, f"{name}_gap": gap, f"{name}_distance": dist})
+        metrics[name] = {"final_gap": gap[:, -1], "final_distance": dist[:, -1],
+                         "median_final_gap": float(np.median(gap[:, -1])),
+                         "median_final_distance": float(np.median(dist[:, -1])),
+                         "steps_to_gap_10pct": _first_below(gap, res.env_steps, 0.10),
+                         "steps_to_gap_1pct": _first_below(gap, res.env_steps, 0.01),
+                         "env_steps": int(res.env_steps[-1]), "train_seconds_per_seed": res.seconds / len(seeds)}
+    steps_list = list(budget["identify_steps"])
+    ident = _identify(task, steps_list, seeds)
+    gap, dist = judge_gains(ident, task)
+    arrays.update({"identify_steps": np.array(steps_list), "identify_gains": ident, "identify_gap": gap,
+                   "identify_distance": dist})
+    metrics["identify"] = {"median_gap": np.median(gap, axis=1), "median_distance": np.median(dist, axis=1)}
+    np.savez_compressed(out / "lqr_learning.npz", **arrays)
+    K_inf = task.optimal_gain()
+    Ts, Ta = task.linear_model()
+    metrics["K_inf"] = K_inf
+    metrics["C_star"] = exact_cost(K_inf, Ts, Ta, task.q * np.eye(4), task.r, task.start_covariance)
+    config = {"task": {"q": task.q, "r": task.r, "horizon": task.horizon, "reset_bounds": task.reset_bounds,
+                       "fail_cost": task.fail_cost},
+              "random_search": rs_cfg, "linear_reinforce": lr_cfg, "identify_steps": steps_list}
+    return {"config": config, "seeds": seeds, "metrics": metrics}
+
+
+# --------------------------------------------------------------- comparison
+#: How each array of :class:`~cartpole_course.compare.Episodes` is stored.
+ARRAY_TYPES = {"lengths": np.int16, "failed": np.bool_, "success": np.bool_, "settle_step": np.int16,
+               "upright_step": np.int16, "peak_force": np.float32, "rms_force": np.float32,
+               "centre_fraction": np.float32}
+TRIALS = ("balance", "wide", "basin", "swingup")
+
+
+def key(name: str) -> str:
+    """A contestant's name as a file key."""
+    return "".join(c if c.isalnum() else "_" for c in name).strip("_")
+
+
+def make_trials(budget: Budget) -> dict:
+    """The trials of the study at this budget."""
+    n = budget.test_episodes
+    g = budget["grid"]
+    return {"balance": balance_trial(n),
+            "wide": balance_trial(n, bounds=(-0.2, 0.2), name="wide"),
+            "basin": grid_trial(np.linspace(-np.pi, np.pi, g), np.linspace(-8.0, 8.0, g)),
+            "swingup": swingup_trial(budget["swingup_episodes"])}
+
+
+def _store(ep: Episodes) -> dict:
+    return {k: np.asarray(v).astype(ARRAY_TYPES[k]) for k, v in ep.arrays().items()}
+
+
+def episodes_from(arrays: dict, name: str, trial: str) -> Episodes:
+    """A stored contestant's :class:`~cartpole_course.compare.Episodes` of one trial."""
+    k = key(name)
+    return Episodes(trial, *(arrays[f"{k}__{a}"].astype(np.float64 if ARRAY_TYPES[a] == np.float32 else
+                                                        (np.int64 if ARRAY_TYPES[a] == np.int16 else bool))
+                             for a in Episodes.ARRAYS))
+
+
+def _subset_for(contestant, budget):
+    """Episodes a slow contestant plays (the first few of each trial); None: all."""
+    return budget["search_episodes"] if contestant.name == "search" else None
+
+
+def _verify_arena(stored):
+    names = [r["name"] for r in stored.summary["config"]["contestants"]]
+    quick = [n for n in names if n != "search"]
+    contestants, _ = build_contestants(names=quick)
+    a = stored.arrays("balance")
+    trial = balance_trial(stored.budget.test_episodes).subset(slice(0, 10))
+    checks = []
+    for c in contestants:
+        again = _store(run(c, trial))
+        for arr in ("lengths", "success", "peak_force"):
+            checks.append(Check(f"{c.name}: first 10 balance episodes, {arr}", a[f"{key(c.name)}__{arr}"][:, :10],
+                                again[arr]))
+    return checks
+
+
+def _timing(contestants, repeats) -> dict:
+    out = {}
+    for c in contestants:
+        out[c.name] = decision_time(c, repeats=1 if c.name == "search" else repeats)
+    return out
+
+
+@study("comparison",
+       book=Budget(seeds=1, test_episodes=40, extra={"grid": 11, "swingup_episodes": 5, "search_episodes": 1,
+                                                      "robust_episodes": 20, "timing_repeats": 5}),
+       full=Budget(seeds=1, test_episodes=1000, extra={"grid": 51, "swingup_episodes": 100, "search_episodes": 10,
+                                                        "robust_episodes": 300, "timing_repeats": 50}),
+       chapter="ch-comparison", verify=_verify_arena)
+def run_comparison(budget: Budget, out) -> dict:
+    """Every landed contestant on the same plant: balance, wide starts, basin grid, swing-up, robustness, cost."""
+    plant = Plant()
+    contestants, missing = build_contestants(plant)
+    trials = make_trials(budget)
+    dt = plant.params.dt
+    metrics = {t: {} for t in TRIALS}
+    for tname, trial in trials.items():
+        arrays = {}
+        cols = SWINGUP_COLUMNS if tname == "swingup" else BALANCE_COLUMNS
+        for c in contestants:
+            n = _subset_for(c, budget)
+            if n is not None and tname == "basin":
+                continue  # a map of the search would take hours
+            ep = run(c, trial if n is None else trial.subset(slice(0, n)), plant)
+            arrays.update({f"{key(c.name)}__{k}": v for k, v in _store(ep).items()})
+            metrics[tname][c.name] = {k: e.as_list() for k, e in summarize(ep, dt, cols).items()}
+            metrics[tname][c.name]["episodes"] = int(ep.lengths.shape[1])
+        np.savez_compressed(out / f"{tname}.npz", **arrays)
+    robust = trials["balance"].subset(slice(0, budget["robust_episodes"]))
+    redesign = [get_entry(n) for n in ("clamped LQR", "MPC")]
+    quick = [c for c in contestants if c.name != "search"]
+    rob_arrays, rob_metrics = {}, {}
+    for change in CHANGES:
+        res = sweep(quick, robust, change, plant, redesigned=redesign)
+        rob_metrics[change.name] = {row: s.mean(axis=(1, 2)) for row, s in res.items()}
+        rob_arrays.update({f"{key(change.name)}__{key(row)}": s.sum(axis=1).astype(np.uint8) for row, s in res.items()})
+    np.savez_compressed(out / "robustness.npz", **rob_arrays)
+    rows = []
+    for c in contestants:
+        rows.append({"name": c.name, "family": c.family, "chapter": c.chapter, "members": c.members,
+                     "source": c.source, "lines_of_code": lines_of_code(c.source), "note": c.note,
+                     "ideal_actuator": c.ideal_actuator, "needs": c.needs})
+    config = {"plant": plant.describe(), "contestants": rows,
+              "missing": [{"name": m.name, "family": m.family, "chapter": m.chapter, "reason": m.reason}
+                          for m in missing],
+              "trials": {t: {"episodes": tr.n_episodes, "steps": tr.steps, "rule": tr.rule, "seed": tr.seed,
+                             "x_limit": tr.x_limit, "theta_limit": tr.theta_limit} for t, tr in trials.items()},
+              "changes": [{"name": c.name, "field": c.field, "levels": list(c.levels), "unit": c.unit}
+                          for c in CHANGES],
+              "robust_episodes": budget["robust_episodes"], "search_episodes": budget["search_episodes"],
+              "redesigned": [e.name for e in redesign], "grid": budget["grid"]}
+    metrics["robustness"] = rob_metrics
+    metrics["decision_us"] = _timing(contestants, budget["timing_repeats"])
+    return {"config": config, "seeds": [trials["balance"].seed], "metrics": metrics}

@@ -1,0 +1,62 @@
+"""The checkers of chapter 12 pass a correct answer, fail a wrong one helpfully, and spot a stub."""
+
+import numpy as np
+from checker_contract import checker_contract, stub  # noqa: F401
+
+from cartpole_course import CartPoleParams, lqr
+from cartpole_course.checks import comparison as comparison_checks
+
+
+# ------------------------------------------------------------ correct answers
+def paired_ok(a, b, n_boot, seed):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    idx = np.random.default_rng(seed).integers(0, a.size, size=(n_boot, a.size))
+    return tuple(np.quantile(b[idx].mean(1) - a[idx].mean(1), [0.025, 0.975]))
+
+
+def gentle_ok():
+    Ts, Ta = lqr.upright_discrete_system(CartPoleParams())
+    return lqr.dlqr_gain(Ts, Ta, np.diag([5.0, 1.0, 5.0, 1.0]), 30.0)[0]
+
+
+def heavy_ok():
+    return dict(comparison_checks.heavy_pole_truth())
+
+
+# ------------------------------------------------------------ plausible mistakes
+def paired_unpaired(a, b, n_boot, seed):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    rng = np.random.default_rng(seed)
+    ia = rng.integers(0, a.size, size=(n_boot, a.size))
+    ib = rng.integers(0, b.size, size=(n_boot, b.size))
+    return tuple(np.quantile(b[ib].mean(1) - a[ia].mean(1), [0.025, 0.975]))
+
+
+def paired_reversed(a, b, n_boot, seed):
+    return paired_ok(b, a, n_boot, seed)
+
+
+def gentle_report002():  # the chapter's LQR: too forceful for the specification
+    Ts, Ta = lqr.upright_discrete_system(CartPoleParams())
+    return lqr.dlqr_gain(Ts, Ta, 5 * np.eye(4), 1.0)[0]
+
+
+def gentle_wrong_sign():  # python-control's u = -K x entered as it is
+    return -gentle_ok()
+
+
+def heavy_all_fail():
+    return {name: False for name in comparison_checks.HEAVY}
+
+
+def heavy_missing_one():
+    return {"clamped LQR": True, "MPC": True}
+
+
+CASES = [
+    ("paired_success_ci", "12.1", paired_ok, [(paired_unpaired, "independently"), (paired_reversed, "b - a")]),
+    ("gentle_gain", "12.2", gentle_ok, [(gentle_report002, "peak force"), (gentle_wrong_sign, "sign convention")]),
+    ("heavy_pole_prediction", "12.3", heavy_ok, [(heavy_all_fail, "wrong for"), (heavy_missing_one, "one True/False")]),
+]
+
+globals().update(checker_contract(comparison_checks, CASES))

@@ -1,0 +1,77 @@
+"""The registry: rows build themselves from the package and results/, or say why they cannot."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from cartpole_course import CartPoleParams, lqr, search
+from cartpole_course.compare import (ENTRIES, ForcePolicy, Plant, SearchPolicy, build_contestants, get_entry,
+                                     lqr_design, run, swingup_trial)
+from cartpole_course.rl import PolicyNetwork, save_policies
+
+
+def test_lqr_design_is_dlqr_for_report_002_weights():
+    p = CartPoleParams()
+    Ts, Ta = lqr.upright_discrete_system(p)
+    np.testing.assert_array_equal(lqr_design(p), lqr.dlqr_gain(Ts, Ta, 5 * np.eye(4), 1.0)[0])
+
+
+def test_missing_chapters_give_rows_with_reasons(tmp_path):
+    built, missing = build_contestants(results=tmp_path)
+    names = [c.name for c in built]
+    assert names[:5] == ["LQR", "clamped LQR", "MPC", "energy shaping", "search"] and "random" in names
+    reasons = {m.name: m.reason for m in missing}
+    assert "no stored results in" in reasons["REINFORCE"] and "variance" in reasons["REINFORCE"]
+    assert reasons["LQR-tree"].startswith("not landed yet")
+    assert {c.name for c in built} | set(reasons) == {e.name for e in ENTRIES}
+
+
+def _fake_variance(root, obs_dim=4, seeds=2):
+    out = root / "variance"
+    out.mkdir(parents=True)
+    nets = [PolicyNetwork(obs_dim, 2, generator=torch.Generator().manual_seed(s)) for s in range(seeds)]
+    save_policies(None, out / "policies.pt", limit_200=nets, limit_500=nets)
+    np.savez_compressed(out / "variance.npz", episode_lengths_500=np.full((seeds, 3), 20, dtype=np.int16))
+    summary = {"study": "variance", "seeds": list(range(seeds)), "wall_seconds": 12.0,
+               "budget": {"seeds": seeds, "episodes": 3}, "config": {"limits": [200, 500]}}
+    (out / "summary.json").write_text(json.dumps(summary))
+
+
+def test_stored_reinforce_policies_become_a_contestant(tmp_path):
+    _fake_variance(tmp_path)
+    built, _ = build_contestants(names=["REINFORCE", "REINFORCE, greedy"], results=tmp_path)
+    assert [c.members for c in built] == [2, 2]
+    assert built[0].stochastic and not built[1].stochastic
+    assert built[0].needs.env_steps == 60 and built[0].needs.train_seconds == 3.0
+
+
+def test_stored_policies_of_the_wrong_size_are_not_connected(tmp_path):
+    _fake_variance(tmp_path, obs_dim=6)
+    built, missing = build_contestants(names=["REINFORCE"], results=tmp_path)
+    assert not built
+    assert "not connected" in missing[0].reason and "obs_dim = 6, but 4 was asked for" in missing[0].reason
+
+
+def test_get_entry_names_the_known_rows():
+    with pytest.raises(ValueError, match="unknown contestant 'PID'"):
+        get_entry("PID")
+
+
+def test_model_based_rows_redesign_for_the_plant():
+    long_pole = Plant(CartPoleParams(length=1.0))
+    c = get_entry("clamped LQR").build(long_pole, None)
+    np.testing.assert_array_equal(c.extra["K"], lqr_design(long_pole.params))
+
+
+def test_search_policy_is_the_chapters_receding_horizon_search():
+    p = CartPoleParams()
+    gains = search.reference_gains(p)
+    s0 = np.array([0.0, 0.0, np.pi - 0.3, 0.0])
+    ref = search.swing_up(s0, 2, p, gains, depth=1, force_limit=10.0, x_max=p.x_threshold)
+    trial = swingup_trial(1, steps=100)
+    trial = trial.__class__("one", s0[None], 100, trial.x_limit, trial.theta_limit, "hold", 0, np.arange(1), trial.tol)
+    ours = run(ForcePolicy(SearchPolicy(p, gains, depth=1, force_limit=10.0, x_max=p.x_threshold), stateful=True),
+               trial, record=True)
+    np.testing.assert_array_equal(ours.states[:, 0, 0], ref.states)
