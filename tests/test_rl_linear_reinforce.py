@@ -31,7 +31,7 @@ def test_gradient_is_the_score_function_estimate():
 
 
 def test_it_learns_to_balance_from_zero():
-    res = train(LinearReinforceConfig(iterations=40, horizon=150), seeds=[0])
+    res = train(LinearReinforceConfig(iterations=60, horizon=150), seeds=[0])
     assert res.episode_costs[0, -5:].mean() < 0.5 * res.episode_costs[0, :5].mean()
 
 

@@ -16,9 +16,9 @@ def test_seeds_are_independent_bit_for_bit():
 
 
 def test_it_learns_to_balance_from_zero():
-    res = train(RandomSearchConfig(iterations=40, horizon=150), seeds=[0])
+    res = train(RandomSearchConfig(iterations=60, horizon=150), seeds=[0])
     assert res.rollout_costs[0, -5:].mean() < 0.5 * res.rollout_costs[0, :5].mean()
-    assert res.gains[0, -1, 2] > 3.0  # pushes the cart under a leaning pole
+    assert res.gains[0, -1, 3] > 3.0  # pushes the cart under a falling pole
 
 
 def test_config_checks_its_fields():

@@ -202,7 +202,7 @@ def balance_trial(n: int = 1000, seed: int | None = None, bounds=(-0.05, 0.05), 
     seed = TEST_SEED if seed is None else int(seed)
     p = CartPoleParams() if params is None else params
     return Trial(name, _reset_states(n, seed, bounds), steps, p.x_threshold, p.theta_threshold, "survive",
-                 seed, np.arange(n), DEFAULT_TOL)
+                 seed, np.arange(n), DEFAULT_TOL, min(50, steps))
 
 
 def grid_trial(theta_grid, theta_dot_grid, steps: int = 500, seed: int | None = None,
@@ -219,7 +219,7 @@ def grid_trial(theta_grid, theta_dot_grid, steps: int = 500, seed: int | None = 
     starts = np.stack([np.zeros(T.size), np.zeros(T.size), T.ravel(), O.ravel()], axis=-1)
     p = CartPoleParams() if params is None else params
     return Trial(name, starts, steps, p.x_threshold, math.inf, "hold", TEST_SEED if seed is None else int(seed),
-                 np.arange(T.size), DEFAULT_TOL)
+                 np.arange(T.size), DEFAULT_TOL, min(50, steps))
 
 
 def swingup_trial(n: int = 100, seed: int | None = None, steps: int = 500, params: CartPoleParams | None = None,
@@ -230,7 +230,7 @@ def swingup_trial(n: int = 100, seed: int | None = None, steps: int = 500, param
     seed = TEST_SEED if seed is None else int(seed)
     p = CartPoleParams() if params is None else params
     starts = _reset_states(n, seed, (-0.05, 0.05)) + np.array([0.0, 0.0, math.pi, 0.0])
-    return Trial(name, starts, steps, p.x_threshold, math.inf, "hold", seed, np.arange(n), DEFAULT_TOL)
+    return Trial(name, starts, steps, p.x_threshold, math.inf, "hold", seed, np.arange(n), DEFAULT_TOL, min(50, steps))
 
 
 @dataclass

@@ -114,15 +114,22 @@ class ForcePolicy:
             raise ValueError(f"a ForcePolicy has 1 member, got states for {s.shape[0]}")
         out = np.zeros(s.shape[:2])
         if self.stateful:
-            out[0] = np.asarray(self.fn(s[0], active[0]), dtype=np.float64).reshape(s.shape[1])
+            out[0] = self._forces(self.fn(s[0], active[0]), s.shape[1])
             return out
         if self.per_state:
             rows = np.flatnonzero(active[0])
             if rows.size:
-                out[0, rows] = np.asarray(self.fn(s[0, rows]), dtype=np.float64).reshape(rows.size)
+                out[0, rows] = self._forces(self.fn(s[0, rows]), rows.size)
             return out
-        out[0] = np.asarray(self.fn(s[0]), dtype=np.float64).reshape(s.shape[1])
+        out[0] = self._forces(self.fn(s[0]), s.shape[1])
         return out
+
+    @staticmethod
+    def _forces(value, n):
+        f = np.asarray(value, dtype=np.float64)
+        if f.shape not in ((n,), (n, 1)):
+            raise ValueError(f"the policy returned forces of shape {f.shape} for {n} states; expected ({n},)")
+        return f.reshape(n)
 
 
 class GainsPolicy:

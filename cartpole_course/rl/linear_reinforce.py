@@ -50,7 +50,7 @@ class LinearReinforceConfig:
     """Updates of K."""
     episodes: int = 16
     """M, episodes per update."""
-    sigma: float = 1.0
+    sigma: float = 2.0
     """Standard deviation of the policy's force noise (N)."""
     learning_rate: float = 0.5
     """Adam's step size (N per state unit)."""

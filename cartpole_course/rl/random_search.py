@@ -48,10 +48,10 @@ class RandomSearchConfig:
     """N, random directions per iteration (2N rollouts)."""
     top_directions: int | None = None
     """b, the directions kept (the best by min(C+, C-)); None: all N."""
-    step_size: float = 0.02
-    """alpha (N per state unit per iteration)."""
-    noise: float = 0.1
-    """nu, the size of the perturbation."""
+    step_size: float = 1.0
+    """alpha (N per state unit per iteration; the step is also divided by the costs' spread)."""
+    noise: float = 0.3
+    """nu, the size of the perturbation (N per state unit)."""
     scale_by_std: bool = True
     """Divide the step by the standard deviation of the costs (ARS V1); False: basic random search."""
     horizon: int = 500
