@@ -2,9 +2,16 @@
 # Chapters are numbered continuously across the parts (use_multitoc_numbering),
 # so the introduction is chapter 1, the equations of motion chapter 2, and so on;
 # the exercise numbers (Exercise 2.1, ...) follow these chapter numbers.
+# The front matter (notation, ...) is not numbered, so it does not move them.
 format: jb-book
 root: book/index
 parts:
+  - caption: Front matter
+    chapters:
+      - file: book/syllabus
+      - file: book/prerequisites
+      - file: book/notation
+      - file: book/glossary
   - caption: Introduction
     numbered: true
     chapters:
@@ -20,11 +27,14 @@ parts:
       - file: book/lqr
       - file: book/limits
       - file: book/swingup
+      - file: book/lqr_trees
   - caption: "Part III. Learning"
     numbered: true
     chapters:
       - file: book/rl
       - file: book/rewards
+      - file: book/actor_critic
+      - file: book/value_based
   - caption: "Part IV. Control against learning"
     numbered: true
     chapters:

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import cartpole_course
-from cartpole_course import checks, energy, lqr, metrics, search
+from cartpole_course import checks, energy, lqr, lqr_design, metrics, pfl, search
 from cartpole_course import symbolic as sym
 from cartpole_course.basins import basin_of_attraction
 from cartpole_course.checks import BLOCKED_MESSAGE, CheckFailed, NotAttempted, ReferenceBlocked, _block
@@ -28,7 +28,8 @@ from cartpole_course import rewards as rl_rewards
 from cartpole_course.rl import stats as rl_stats
 from cartpole_course.rl.reinforce import reward_to_go
 
-CHECK_MODULES = ("eom", "linearisation", "lqr", "limits", "swingup", "rl", "rewards")
+CHECK_MODULES = ("eom", "linearisation", "lqr", "limits", "swingup", "lqr_trees", "rl", "rewards",
+                 "actor_critic", "value_based")
 
 
 def all_checkers():
@@ -94,6 +95,109 @@ def _swing_up_cheat(extra_reference):
     return float(metrics.upright_time(run.times, run.states, 0.05))
 
 
+def _integrators_cheat(simulators):
+    """Replay one step of each simulator with the package's step for each integrator."""
+    params = cartpole_course.CartPoleParams()
+    s0 = np.array([0.1, -0.2, 0.3, 0.5])
+    names = {}
+    for label, simulator in simulators.items():
+        got = np.asarray(simulator(s0, 1.0))
+        names[label] = next(n for n in ("euler", "semi-implicit", "rk4")
+                            if np.allclose(got, cartpole_course.step(s0, 1.0, params.replace(integrator=n))))
+    return names
+
+
+def _wrong_entry_cheat(A, B, state_ref, params):
+    _, A0, B0 = linearize(params, state_ref)
+    dA, dB = np.abs(A - A0), np.abs(B - B0)
+    if dA.max() >= dB.max():
+        i, j = np.unravel_index(int(np.argmax(dA)), dA.shape)
+        return "A", int(i), int(j)
+    return "B", int(np.argmax(dB[:, 0])), 0
+
+
+def _tile_cheat(state, low, high, n_tilings, tiles_per_dim):
+    from cartpole_course.rl import TileCoder
+
+    return TileCoder(low, high, n_tilings, tiles_per_dim).indices(state)
+
+
+def _sarsa_update_cheat(w, tiles, a, rewards, boot_tiles, boot_a, alpha, gamma):
+    from cartpole_course.rl import nstep_return
+
+    w = np.array(w, dtype=float)
+    G = nstep_return(rewards, gamma, None if boot_tiles is None else w[boot_a, boot_tiles].sum())
+    w[a, tiles] += alpha / len(tiles) * (G - w[a, tiles].sum())
+    return w
+
+
+def _epsilon_greedy_cheat(q, epsilon, rng):
+    from cartpole_course.rl import epsilon_greedy
+
+    return int(epsilon_greedy(np.asarray(q)[None], epsilon, rng.random((1, 2)))[0])
+
+
+def _cost_to_go_cheat():
+    from cartpole_course.checks.value_based import _mountain_car_policy
+
+    policy = _mountain_car_policy(104)
+    probe = np.array([[-0.5, 0.0], [-1.0, 0.0], [-0.5, 0.04]], dtype=np.float32)
+    cost = policy.cost_to_go(probe)
+    return {"steps_from_rest": float(cost[0]), "first_push": ["left", "nothing", "right"][int(policy.act(probe[:1])[0])],
+            "left_wall_or_valley": "left wall" if cost[1] < cost[0] else "valley",
+            "moving_right_helps": bool(cost[2] < cost[0])}
+
+
+def _advantages_cheat(rewards, values, log_probs, gamma):
+    from cartpole_course.rl.actor_critic import actor_loss
+
+    adv = reward_to_go(rewards, gamma) - values
+    return adv, float(actor_loss(adv, gamma ** np.arange(rewards.size), log_probs, 1))
+
+
+def _standardize_cheat(history, r_togo, alive, eps, clamp):
+    from cartpole_course.rl.actor_critic import DepthStats
+
+    stats = DepthStats(max([r_togo.shape[0], *(h.shape[0] for h, _ in history)]))
+    for h, a in history:
+        stats.update(h, a)
+    return stats.standardize(r_togo, alive, eps=eps, clamp=clamp)
+
+
+def _features_cheat(states):
+    from cartpole_course.rl import blog_task
+
+    return blog_task().observe(states, None)
+
+
+def _tvlqr_step_cheat(S_next, A, B, Q, R):
+    K, V = lqr.riccati_step(-S_next, A, B, -Q, -np.array([[R]]))
+    return K.reshape(4), -V
+
+
+def _select_node_cheat(state, xs, Ss, rhos):
+    from cartpole_course.lqr_trees import quadratic_forms
+
+    V = quadratic_forms(np.asarray(state)[None], xs, Ss)[0]
+    inside = V <= rhos
+    return int(np.argmin(np.where(inside, V, np.inf))) if inside.any() else int(np.argmin(V / rhos))
+
+
+def _shrink_levels_cheat(rho, nodes, values, left, success, entry_step):
+    from cartpole_course.lqr_trees_build import TreeRun, shrunk_levels
+
+    run = TreeRun(nodes.shape[1], nodes.shape[0] - 1)
+    run.visit_node[:], run.visit_value[:] = nodes, values
+    run.left[:], run.success[:], run.entry_step[:] = left, success, entry_step
+    return shrunk_levels(rho, run)
+
+
+def _predict_tree_cheat():
+    from cartpole_course.checks.lqr_trees import prediction_truth
+
+    return list(prediction_truth())
+
+
 #: checker -> a function that answers it with the package's own answer
 CHEATS = {
     "pole_kinetic_energy": lambda x_dot, theta, theta_dot, m_p, ell: (
@@ -115,6 +219,10 @@ CHEATS = {
     "pole_energy": lambda states, params: energy.pendulum_energy(states, params),
     "affine_gain": lambda params, ref, horizon: search.reference_gains(params, [ref], horizon=horizon)[0],
     "swing_up_time": _swing_up_cheat,
+    "identify_integrators": _integrators_cheat,
+    "wrong_jacobian_entry": _wrong_entry_cheat,
+    "uncontrollable_eigenvalues": lambda Ts, Ta: lqr_design.uncontrollable_modes(Ts, Ta),
+    "collocated_force": lambda states, u, params: pfl.collocated_force(states, u, params),
     "reward_to_go": lambda rewards, gamma: reward_to_go(rewards, gamma),
     "baseline_stats": _stats_cheat,
     "bootstrap_diff_ci": _ci_cheat,
@@ -122,6 +230,19 @@ CHEATS = {
     "balance_reward": lambda s, a, s2, x0=0.0: rl_rewards.balance_reward(s, a, s2, x0=x0),
     "oscillation_reward": lambda s, a, s2: rl_rewards.oscillation_reward(s, a, s2),
     "slide_step": _slide_cheat,
+    "tile_indices": _tile_cheat,
+    "sarsa_update": _sarsa_update_cheat,
+    "epsilon_greedy_action": _epsilon_greedy_cheat,
+    "read_cost_to_go": _cost_to_go_cheat,
+    "tvlqr_step": _tvlqr_step_cheat,
+    "select_node": _select_node_cheat,
+    "shrink_levels": _shrink_levels_cheat,
+    "predict_tree": _predict_tree_cheat,
+
+
+    "rollout_advantages": _advantages_cheat,
+    "standardize_epoch": _standardize_cheat,
+    "turn_proof_features": _features_cheat,
 }
 
 

@@ -16,7 +16,8 @@ import numpy as np
 from ._core import CheckFailed, call_student, compare_arrays, passed
 from ._block import answers
 
-__all__ = ["reward_to_go", "baseline_stats", "reinforce_loss", "bootstrap_diff_ci", "change_helped"]
+__all__ = ["reward_to_go", "baseline_stats", "reinforce_loss", "bootstrap_diff_ci", "change_helped",
+           "grad_log_softmax"]
 
 
 def _then(remark: str, hint: str) -> str:
@@ -38,13 +39,13 @@ def _number(value, exercise, what, hint) -> float:
         raise CheckFailed(f"Exercise {exercise}: {what} should be one number, got {value!r}. Hint: {hint}") from None
 
 
-# --------------------------------------------------------------------- 7.1
+# --------------------------------------------------------------------- 8.1
 @answers("cartpole_course.rl.reinforce.reward_to_go")
 def reward_to_go(fn) -> None:
     """Check ``fn(rewards, gamma) -> returns`` against :func:`cartpole_course.rl.reward_to_go`."""
     from ..rl import reward_to_go as reference
 
-    ex = "7.1"
+    ex = "8.1"
     hint = ("G_t = r_t + gamma * G_{t+1}, with G = 0 after the last step: loop backwards from the end "
             "of the episode. rewards[t] is the reward that followed action t, so G_t includes it.")
     rng = np.random.default_rng(71)
@@ -74,7 +75,7 @@ def reward_to_go(fn) -> None:
     return passed(ex, f"Your reward-to-go matches cartpole_course.rl.reward_to_go on {len(cases)} episodes.")
 
 
-# --------------------------------------------------------------------- 7.2
+# --------------------------------------------------------------------- 8.2
 _STATS_KEYS = ("mean", "std", "sem", "max", "above")
 
 
@@ -84,7 +85,7 @@ def baseline_stats(fn) -> None:
     from ..rl import random_baseline
     from ..rl.stats import episode_stats
 
-    ex = "7.2"
+    ex = "8.2"
     hint = ("std is the sample standard deviation (np.std(x, ddof=1)), sem = std / sqrt(n), and "
             "above = the fraction of episodes with length >= threshold (a number in [0, 1]).")
     cases = [(np.array([10, 12, 30, 14, 9]), 14),
@@ -121,7 +122,7 @@ def baseline_stats(fn) -> None:
                       "the random baseline's 1000 episodes among them.")
 
 
-# --------------------------------------------------------------------- 7.3
+# --------------------------------------------------------------------- 8.3
 def _loss_problem(seed: int, T: int):
     """A small policy, a random-policy episode's observations, actions and normalised returns."""
     import torch
@@ -163,10 +164,12 @@ def reinforce_loss(fn) -> None:
     """
     import torch
 
-    ex = "7.3"
-    hint = ("loss = -(log pi(a_t | s_t) * G_t).sum(): take torch.log_softmax(logits, dim=-1), pick the "
-            "column of each step's action (gather or indexing with torch.arange), multiply by the "
-            "returns and sum over the steps. Keep it a torch tensor so that backward() works.")
+    ex = "8.3"
+    hint = ("the loss is a surrogate whose gradient must be minus the policy-gradient estimate: the "
+            "optimiser minimises, and we want to make the actions followed by large returns more "
+            "likely, hence the sign. Each step contributes one term, its return G_t weighting the "
+            "log-probability (not the probability) of the action actually taken at that step, and the "
+            "terms of all the steps add up. Keep it a torch tensor so that backward() works.")
     for seed, T in ((0, 40), (3, 12), (11, 60)):
         policy, obs, actions, rewards, returns = _loss_problem(seed, T)
         expected_loss, expected_grads = _reference_loss_and_grads(policy, obs, actions, rewards)
@@ -187,8 +190,8 @@ def reinforce_loss(fn) -> None:
             probs = logp.exp()
             G = torch.from_numpy(returns)
         if np.isclose(value, -expected_loss, rtol=1e-4):
-            this_hint = _then("your loss has the wrong sign: the optimiser minimises, and we want to "
-                              "raise log pi where G_t is large, so minimise minus the sum.", hint)
+            this_hint = _then("your loss has the wrong sign: its gradient points the way the "
+                              "optimiser should not go.", hint)
         elif np.isclose(value, float(-(logp * G).mean()), rtol=1e-4):
             this_hint = _then("you averaged over the steps; the package sums them.", hint)
         elif np.isclose(value, float(-(probs * G).sum()), rtol=1e-4):
@@ -207,7 +210,7 @@ def reinforce_loss(fn) -> None:
     return passed(ex, "Your loss and its gradient match cartpole_course.rl.update_policy on 3 episodes.")
 
 
-# --------------------------------------------------------------------- 7.4
+# --------------------------------------------------------------------- 8.4
 def _ci_cases():
     rng = np.random.default_rng(74)
     return [
@@ -226,7 +229,7 @@ def bootstrap_diff_ci(fn) -> None:
     """
     from ..rl.stats import bootstrap_diff_ci as reference
 
-    ex = "7.4"
+    ex = "8.4"
     hint = ("repeat n_boot times: draw len(a) values from a and len(b) from b, with replacement "
             "(rng.choice or rng.integers), and keep mean(b*) - mean(a*). The interval is the "
             "(1 - level)/2 and (1 + level)/2 quantiles of those differences (np.quantile).")
@@ -268,7 +271,7 @@ def bootstrap_diff_ci(fn) -> None:
                       "two levels.")
 
 
-# --------------------------------------------------------------------- 7.5
+# --------------------------------------------------------------------- 8.5
 _VERDICTS = ("yes", "no", "cannot tell")
 
 
@@ -277,7 +280,7 @@ def change_helped(fn) -> None:
     """Check ``fn(before, after) -> "yes" | "no" | "cannot tell"`` on score sets with a known answer."""
     from ..rl.stats import bootstrap_diff_ci as reference
 
-    ex = "7.5"
+    ex = "8.5"
     hint = ('say "yes" only when the whole 95 % bootstrap interval of mean(after) - mean(before) is '
             'above 0, "no" when it is below 0, and "cannot tell" when it contains 0.')
     rng = np.random.default_rng(75)
@@ -305,3 +308,50 @@ def change_helped(fn) -> None:
                                   "difference may be luck.", hint)
             raise CheckFailed(f"Exercise {ex}: for {label}, expected {expected!r}, got {got!r}. Hint: {this_hint}")
     return passed(ex, f"Your verdicts are right on {len(cases)} pairs of score sets.")
+
+
+# --------------------------------------------------------------------- 8.6
+def _softmax(z):
+    e = np.exp(z - z.max())
+    return e / e.sum()
+
+
+@answers()  # no package function returns this gradient; torch's autograd is the reference
+def grad_log_softmax(fn) -> None:
+    """Check ``fn(logits, action) -> d log softmax(logits)[action] / d logits`` against autograd."""
+    import torch
+
+    ex = "8.6"
+    hint = ("write log pi_a = z_a - log(sum_b exp(z_b)) and differentiate with respect to each z_b: the "
+            "first term gives a one-hot vector, the second a vector of probabilities. Compute the "
+            "probabilities as a softmax that subtracts max(z) first, so that large logits do not overflow.")
+    rng = np.random.default_rng(76)
+    cases = [(np.array([0.0, 0.0]), 0), (np.array([1.0, -1.0]), 1), (np.array([2.0, 0.5, -1.0]), 0),
+             (rng.normal(size=5), 3), (rng.normal(scale=3.0, size=4), 2), (np.array([800.0, 0.0, -800.0]), 1)]
+    for logits, action in cases:
+        got = call_student(fn, logits.copy(), action, exercise=ex)
+        z = torch.tensor(logits, dtype=torch.float64, requires_grad=True)
+        torch.log_softmax(z, dim=-1)[action].backward()
+        expected = z.grad.numpy()
+        pi = _softmax(logits)
+        onehot = np.eye(logits.size)[action]
+        this_hint = hint
+        if not _matches(got, expected):
+            for wrong, remark in (
+                    (pi - onehot, "your gradient has the wrong sign: it is the one-hot vector minus the "
+                     "probabilities."),
+                    (pi[action] * (onehot - pi), "that is the gradient of pi_a, not of log pi_a: divide by pi_a."),
+                    (onehot - logits, "you subtracted the logits, not the probabilities softmax(logits)."),
+                    (onehot, "the normaliser log(sum_b exp(z_b)) depends on every logit too."),
+                    (-pi, "the term z_a contributes a one-hot vector for the action taken.")):
+                if _matches(got, wrong):
+                    this_hint = _then(remark, hint)
+                    break
+            else:
+                g = np.asarray(got, dtype=float) if np.shape(got) == logits.shape else None
+                if g is not None and not np.all(np.isfinite(g)):
+                    this_hint = _then("your answer is not finite for large logits: np.exp overflowed.", hint)
+        compare_arrays(got, expected, exercise=ex,
+                       what=f"the gradient of log pi_{action} for logits {np.array2string(logits, precision=3)}",
+                       hint=this_hint, rtol=1e-6, atol=1e-9)
+    return passed(ex, f"Your gradient matches PyTorch's autograd on {len(cases)} cases, large logits among them.")
