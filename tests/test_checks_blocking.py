@@ -29,7 +29,7 @@ from cartpole_course.rl import stats as rl_stats
 from cartpole_course.rl.reinforce import reward_to_go
 
 CHECK_MODULES = ("eom", "linearisation", "lqr", "limits", "swingup", "lqr_trees", "rl", "rewards",
-                 "actor_critic", "value_based")
+                 "actor_critic", "value_based", "comparison")
 
 
 def all_checkers():
@@ -238,6 +238,8 @@ CHEATS = {
     "select_node": _select_node_cheat,
     "shrink_levels": _shrink_levels_cheat,
     "predict_tree": _predict_tree_cheat,
+    "heavy_pole_prediction": lambda: __import__("cartpole_course.checks.comparison",
+                                                fromlist=["heavy_pole_truth"]).heavy_pole_truth(),
 
 
     "rollout_advantages": _advantages_cheat,

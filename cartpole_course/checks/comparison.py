@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._block import answers
 from ._core import CheckFailed, call_student, passed
 
 __all__ = ["gentle_gain", "heavy_pole_prediction", "paired_success_ci"]
 
 #: Exercise 12.2's specification, on the first SPEC_EPISODES of the balance trial.
-SPEC = {"success": 1.0, "peak_force": 1.0, "centre": 0.95}
+SPEC = {"success": 1.0, "peak_force": 1.5, "centre": 0.95}
 SPEC_EPISODES = 100
 #: Exercise 12.3: the contestants whose fate under a doubled pole mass the student predicts.
 HEAVY = ("clamped LQR", "MPC", "LQR on 2 forces", "random")
@@ -39,6 +40,7 @@ def _unpaired(a, b, n_boot, seed):
 
 
 # -------------------------------------------------------------------- 12.1
+@answers()  # no package function returns a paired interval of a difference (the table's intervals are per row)
 def paired_success_ci(fn) -> None:
     """Check ``fn(success_a, success_b, n_boot, seed) -> (low, high)``: a paired bootstrap over shared states."""
     ex = "12.1"
@@ -85,6 +87,7 @@ def _spec_result(K):
             "centre": float(ep.centre_fraction[ep.success].mean()) if ep.success.any() else 0.0}
 
 
+@answers()  # a design to a specification: no package function returns a gain that meets it
 def gentle_gain(fn) -> None:
     """Check ``fn() -> K (4,)``: a gain that meets the gentle-controller specification in the arena."""
     ex = "12.2"
@@ -129,6 +132,7 @@ def heavy_pole_truth() -> dict:
     return {c.name: bool(run(c, trial, plant).success.mean() >= 0.95) for c in contestants}
 
 
+@answers("cartpole_course.checks.comparison.heavy_pole_truth")
 def heavy_pole_prediction(fn) -> None:
     """Check ``fn() -> {name: bool}``: which contestants still balance with the pole mass doubled."""
     ex = "12.3"

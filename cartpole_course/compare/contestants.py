@@ -32,13 +32,15 @@ from ..params import CartPoleParams
 from .arena import Plant
 from .protocol import ActionPolicy, Contestant, ForcePolicy, GainsPolicy, Needs, NotLanded
 
-__all__ = ["ENTRIES", "Entry", "Missing", "Q_LQR", "R_LQR", "SearchPolicy", "build_contestants", "get_entry",
+__all__ = ["ENTRIES", "Entry", "Missing", "Q_LQR", "REINFORCE_MEMBERS", "R_LQR", "SearchPolicy", "build_contestants", "get_entry",
            "lqr_design"]
 
 #: Report 002's state weight, per step of the 50 Hz model.
 Q_LQR = 5.0 * np.eye(4)
 #: Report 002's force weight (ρ = 1), per step.
 R_LQR = 1.0
+#: The RL chapter's REINFORCE plays its first this-many stored seeds (of 30): the arena's cost grows with members.
+REINFORCE_MEMBERS = 10
 
 
 def lqr_design(params: CartPoleParams) -> np.ndarray:
@@ -209,18 +211,33 @@ def _search(plant, results, depth=4):
                       "search.py", "ch-swingup", f"12 affine-LQR macros of 1 s, depth {depth}, |F| <= {limit:g} N")
 
 
+class _TreeRun:
+    """A stored LQR-tree's policy in the harness's stateful protocol (fresh memory at each ``reset``)."""
+
+    def __init__(self, tree):
+        self.tree, self.policy = tree, tree.policy
+
+    def reset(self, n_episodes: int) -> None:
+        self.policy.reset()
+
+    def __call__(self, states, active):
+        return self.policy(states)
+
+
 def _lqr_tree(plant, results):
     mod = _module("lqr_trees")
     path = Path(results if results is not None else _results_root()) / "lqr_trees" / "tree.npz"
     if not path.exists():
         raise NotLanded(f"no stored tree at {path} (the LQR-trees chapter's study)")
     tree = mod.LQRTree.load(path)
-    note = "stored tree"
-    built = getattr(tree, "params", None)
-    if built is not None and built != plant.params:
-        note += "; built for another robot than this plant (it is not rebuilt here)"
-    return Contestant("LQR-tree", "model-based", ForcePolicy(tree), Needs(True, True), "lqr_trees.py", "ch-lqr-trees",
-                      note)
+    note = f"stored tree of {tree.n_nodes} nodes, its forces clipped to {tree.force_limit:g} N by the tree"
+    if tree.params != plant.params:
+        note += (f"; built for another robot (pole length {tree.params.length:g} m) than this plant's "
+                 f"({plant.params.length:g} m); not rebuilt here")
+    return Contestant("LQR-tree", "model-based", ForcePolicy(_TreeRun(tree), stateful=True),
+                      Needs(True, True, design_seconds=float(tree.info.get("build_seconds", float("nan"))),
+                            note="built from the model (TVLQR funnels, simulations of the model)"),
+                      "lqr_trees_build.py", "ch-lqr-trees", note, extra={"tree": tree})
 
 
 def _results_root():
@@ -256,6 +273,8 @@ def _reinforce(plant, results, greedy=False):
     task = variance_configs(episodes, (limit,))[0].task
     policies = load_policies(stored.file("policies.pt"), f"limit_{limit}", obs_dim=task.obs_dim,
                              n_actions=task.n_actions)
+    stored_seeds = len(policies)
+    policies = policies[:REINFORCE_MEMBERS]
     lengths = stored.arrays("variance")[f"episode_lengths_{limit}"].astype(np.int64)
     runs = len(stored.summary["seeds"]) * len(stored.summary["config"]["limits"])
     needs = Needs(False, False, env_steps=float(lengths.sum(axis=1).mean()),
@@ -264,7 +283,8 @@ def _reinforce(plant, results, greedy=False):
                        f"wall time over its {runs} runs")
     name = "REINFORCE, greedy" if greedy else "REINFORCE"
     return Contestant(name, "learned", ActionPolicy(policies, task, greedy=greedy), needs, "rl/reinforce.py",
-                      "ch-rl", f"{len(policies)} trained seeds (members), {'greedy' if greedy else 'sampled'} actions")
+                      "ch-rl", f"the first {len(policies)} of {stored_seeds} trained seeds (members), "
+                      f"{'greedy' if greedy else 'sampled'} actions")
 
 
 def _random(plant, results):
@@ -290,40 +310,60 @@ def _linear_learned(plant, results, method):
                       source, "ch-comparison", f"{gains.shape[0]} learned gains (members)")
 
 
-def _actor_critic_blog(plant, results):
+def _actor_critic_blog(plant, results, run="stabilised"):
     ac = _module("rl.actor_critic")
     from ..rl import load_policies
 
     stored = _stored("ac_blog", results)
-    cfg = stored.summary["config"]["configs"]["stabilised"]
+    cfg = stored.summary["config"]["configs"][run]
     task = ac.blog_task(force=cfg["force"], cos_sin=cfg.get("cos_sin", True))
     policies = load_policies(stored.file("networks.pt"), f"{cfg['key']}_policy", obs_dim=task.obs_dim,
                              n_actions=task.n_actions)
-    steps = stored.summary["metrics"]["stabilised"].get("env_steps_per_seed")
-    return Contestant("actor-critic (blog)", "learned", ActionPolicy(policies, task),
+    bad = [i for i, p in enumerate(policies)
+           if not all(bool(np.all(np.isfinite(t.detach().numpy()))) for t in p.state_dict().values())]
+    if bad:
+        raise ValueError(f"the stored {run} policies of seeds {bad} have non-finite weights (the run diverged "
+                         "in training); there is nothing to play")
+    m = stored.summary["metrics"][run]
+    steps = m.get("env_steps_per_seed")
+    seconds = m.get("train_seconds")
+    name = "actor-critic (blog)" if run == "stabilised" else f"actor-critic (blog, {run})"
+    return Contestant(name, "learned", ActionPolicy(policies, task),
                       Needs(False, False, env_steps=float(np.mean(steps)) if steps else None,
-                            note="trained on the blog's robot (pole 1 m), three forces"),
-                      "rl/actor_critic.py", "ch-actor-critic", f"{len(policies)} trained seeds, stabilised run")
+                            train_seconds=seconds / len(policies) if seconds else None,
+                            note="trained on the blog's robot (pole 1 m, three forces, no angle limit)"),
+                      "rl/actor_critic.py", "ch-actor-critic", f"{len(policies)} trained seeds, {run} run; "
+                      "never trained on this plant's robot")
 
 
-def _report004(plant, results, module, label):
-    _module(f"rl.{module}")
+def _pg_cartpole(plant, results, config, label):
+    _module("rl.one_step_ac")
     from ..rl import load_policies
     from ..task import CartPoleTask
 
-    stored = _stored(f"{module}_cartpole", results)
+    stored = _stored("pg_cartpole", results)
+    cfg = stored.summary["config"]["configs"][config]
+    m = stored.summary["metrics"][config]
     task = CartPoleTask()
-    policies = load_policies(stored.file("policies.pt"), obs_dim=task.obs_dim, n_actions=task.n_actions)
-    return Contestant(label, "learned", ActionPolicy(policies, task), Needs(False, False), f"rl/{module}.py",
-                      "ch-actor-critic", f"{len(policies)} trained seeds")
+    policies = load_policies(stored.file("networks.pt"), f"{cfg['key']}_policy", obs_dim=task.obs_dim,
+                             n_actions=task.n_actions)
+    episodes = stored.summary["budget"]["episodes"]
+    source = {"ac": "rl/one_step_ac.py", "rb": "rl/reinforce_baseline.py"}[cfg["agent"]]
+    return Contestant(label, "learned", ActionPolicy(policies, task),
+                      Needs(False, False, env_steps=float(m["env_steps"]) / len(policies),
+                            train_seconds=float(m["train_seconds"]) / len(policies),
+                            note=f"report 004's settings, {episodes} training episodes per seed (the stored size)"),
+                      source, "ch-actor-critic", f"{len(policies)} trained seeds, {episodes} episodes each")
 
 
 def _sarsa(plant, results):
     mod = _module("rl.sarsa")
     loader = getattr(mod, "load_sarsa_policies", None)
     if loader is None:
-        raise NotLanded("cartpole_course.rl.sarsa has no load_sarsa_policies(path) yet (the stored CartPole "
-                        "weights and tile coder of each seed)")
+        stored = _stored("sarsa_solve", results)
+        solved = stored.summary["metrics"]["CartPole-v1"].get("fraction_reached")
+        raise NotLanded("results/sarsa_solve stores the returns and tests of each CartPole seed "
+                        f"({solved:.0%} of the seeds reached 475), not their weights; nothing is retrained here")
     from ..task import CartPoleTask
 
     stored = _stored("sarsa_solve", results)
@@ -344,14 +384,18 @@ ENTRIES = (
     _entry("MPC", "model-based", "ch-limits", "mpc.py", _mpc, True, "constrained QP every step"),
     _entry("energy shaping", "model-based", "ch-swingup", "energy.py", _energy, True, "swing-up, then K_inf"),
     _entry("search", "model-based", "ch-swingup", "search.py", _search, True, "receding-horizon macro search"),
-    _entry("LQR-tree", "model-based", "ch-lqr-trees", "lqr_trees.py", _lqr_tree, False, "stored tree"),
+    _entry("LQR-tree", "model-based", "ch-lqr-trees", "lqr_trees_build.py", _lqr_tree, False, "stored tree"),
     _entry("REINFORCE", "learned", "ch-rl", "rl/reinforce.py", _reinforce),
     _entry("REINFORCE, greedy", "learned", "ch-rl", "rl/reinforce.py", lambda p, r: _reinforce(p, r, greedy=True)),
     _entry("REINFORCE with baseline", "learned", "ch-actor-critic", "rl/reinforce_baseline.py",
-           lambda p, r: _report004(p, r, "reinforce_baseline", "REINFORCE with baseline")),
+           lambda p, r: _pg_cartpole(p, r, "REINFORCE with baseline", "REINFORCE with baseline")),
     _entry("one-step actor-critic", "learned", "ch-actor-critic", "rl/one_step_ac.py",
-           lambda p, r: _report004(p, r, "one_step_ac", "one-step actor-critic")),
+           lambda p, r: _pg_cartpole(p, r, "actor-critic", "one-step actor-critic")),
     _entry("actor-critic (blog)", "learned", "ch-actor-critic", "rl/actor_critic.py", _actor_critic_blog),
+    _entry("actor-critic (blog, vanilla)", "learned", "ch-actor-critic", "rl/actor_critic.py",
+           lambda p, r: _actor_critic_blog(p, r, "vanilla")),
+    _entry("actor-critic (blog, vanilla_adam)", "learned", "ch-actor-critic", "rl/actor_critic.py",
+           lambda p, r: _actor_critic_blog(p, r, "vanilla_adam")),
     _entry("n-step SARSA", "learned", "ch-value-based", "rl/sarsa.py", _sarsa),
     _entry("linear, random search", "learned", "ch-comparison", "rl/random_search.py",
            lambda p, r: _linear_learned(p, r, "random_search")),

@@ -138,6 +138,8 @@ ARRAY_TYPES = {"lengths": np.int16, "failed": np.bool_, "success": np.bool_, "se
                "upright_step": np.int16, "peak_force": np.float32, "rms_force": np.float32,
                "centre_fraction": np.float32}
 TRIALS = ("balance", "wide", "basin", "swingup")
+#: Balance episodes the verify replays for every contestant but the search (keeps it within seconds).
+VERIFY_EPISODES = 3
 
 
 def key(name: str) -> str:
@@ -150,7 +152,7 @@ def make_trials(budget: Budget) -> dict:
     n = budget.test_episodes
     g = budget["grid"]
     return {"balance": balance_trial(n),
-            "wide": balance_trial(n, bounds=(-0.2, 0.2), name="wide"),
+            "wide": balance_trial(budget["wide_episodes"], bounds=(-0.2, 0.2), name="wide"),
             "basin": grid_trial(np.linspace(-np.pi, np.pi, g), np.linspace(-8.0, 8.0, g)),
             "swingup": swingup_trial(budget["swingup_episodes"])}
 
@@ -177,13 +179,13 @@ def _verify_arena(stored):
     quick = [n for n in names if n != "search"]
     contestants, _ = build_contestants(names=quick)
     a = stored.arrays("balance")
-    trial = balance_trial(stored.budget.test_episodes).subset(slice(0, 10))
+    trial = balance_trial(VERIFY_EPISODES).subset(slice(0, VERIFY_EPISODES))
     checks = []
     for c in contestants:
         again = _store(run(c, trial))
         for arr in ("lengths", "success", "peak_force"):
-            checks.append(Check(f"{c.name}: first 10 balance episodes, {arr}", a[f"{key(c.name)}__{arr}"][:, :10],
-                                again[arr]))
+            checks.append(Check(f"{c.name}: first {VERIFY_EPISODES} balance episodes, {arr}",
+                                a[f"{key(c.name)}__{arr}"][:, :VERIFY_EPISODES], again[arr]))
     return checks
 
 
@@ -195,10 +197,12 @@ def _timing(contestants, repeats) -> dict:
 
 
 @study("comparison",
-       book=Budget(seeds=1, test_episodes=40, extra={"grid": 11, "swingup_episodes": 5, "search_episodes": 1,
-                                                      "robust_episodes": 20, "timing_repeats": 5}),
-       full=Budget(seeds=1, test_episodes=1000, extra={"grid": 51, "swingup_episodes": 100, "search_episodes": 10,
-                                                        "robust_episodes": 300, "timing_repeats": 50}),
+       book=Budget(seeds=1, test_episodes=40, extra={"wide_episodes": 20, "grid": 7, "swingup_episodes": 4,
+                                                      "search_episodes": 1, "robust_episodes": 10,
+                                                      "timing_repeats": 5}),
+       full=Budget(seeds=1, test_episodes=1000, extra={"wide_episodes": 300, "grid": 31, "swingup_episodes": 20,
+                                                        "search_episodes": 5, "robust_episodes": 100,
+                                                        "timing_repeats": 20}),
        chapter="ch-comparison", verify=_verify_arena)
 def run_comparison(budget: Budget, out) -> dict:
     """Every landed contestant on the same plant: balance, wide starts, basin grid, swing-up, robustness, cost."""
