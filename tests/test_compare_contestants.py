@@ -75,3 +75,33 @@ def test_search_policy_is_the_chapters_receding_horizon_search():
     ours = run(ForcePolicy(SearchPolicy(p, gains, depth=1, force_limit=10.0, x_max=p.x_threshold), stateful=True),
                trial, record=True)
     np.testing.assert_array_equal(ours.states[:, 0, 0], ref.states)
+
+
+def test_the_stored_lqr_tree_plays_as_its_own_policy():
+    from cartpole_course.compare import balance_trial
+    from cartpole_course.physics import step_unchecked
+
+    built, missing = build_contestants(names=["LQR-tree"])
+    assert not missing and built[0].extra["tree"].params.length == 1.0  # built for the blog's robot
+    assert "another robot" in built[0].note
+    trial = balance_trial(2, steps=20)
+    ep = run(built[0], trial, record=True)
+    policy, s = built[0].extra["tree"].policy, trial.starts.copy()
+    for t in range(20):
+        f = np.clip(policy(s), -10.0, 10.0)
+        np.testing.assert_array_equal(ep.forces[t, 0], f)
+        s = step_unchecked(s, f, CartPoleParams())
+
+
+def test_report004_agents_come_from_pg_cartpole():
+    built, missing = build_contestants(names=["REINFORCE with baseline", "one-step actor-critic"])
+    assert not missing and [c.members for c in built] == [10, 10]
+    assert built[0].source == "rl/reinforce_baseline.py" and built[1].source == "rl/one_step_ac.py"
+    assert all(c.needs.env_steps > 0 and not c.needs.model for c in built)
+
+
+def test_rows_without_playable_weights_say_why():
+    _, missing = build_contestants(names=["actor-critic (blog, vanilla)", "n-step SARSA"])
+    reasons = {m.name: m.reason for m in missing}
+    assert "non-finite weights" in reasons["actor-critic (blog, vanilla)"]
+    assert "not their weights" in reasons["n-step SARSA"]

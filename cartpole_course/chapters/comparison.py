@@ -16,7 +16,8 @@ import numpy as np
 from ..compare import BALANCE_COLUMNS, SWINGUP_COLUMNS, Missing, summarize
 from ..experiments.comparison import episodes_from, key
 
-__all__ = ["ArenaResults", "plot_basins", "plot_learning", "plot_profile", "plot_robustness"]
+__all__ = ["ArenaResults", "SWINGUP_ROWS", "best_of", "cost_rows", "mean_success", "plot_basins", "plot_learning",
+           "plot_profile", "plot_robustness"]
 
 FAMILY_COLOURS = {"model-based": "tab:blue", "learned": "tab:orange", "analysis": "tab:green", "floor": "0.5"}
 
@@ -186,3 +187,40 @@ def plot_learning(stored):
     axes[1].set_ylabel(r"$\|K - K_\infty\| / \|K_\infty\|$")
     axes[0].legend(fontsize="small")
     return fig
+
+
+# ------------------------------------------------------------------ tables for the prose
+#: The swing-up chapter's and the LQR-trees chapter's controllers, and the blog's actor-critic (its task
+#: has no angle limit): the rows for which a swing-up from hanging is the task they were made for.
+SWINGUP_ROWS = ("energy shaping", "search", "LQR-tree", "actor-critic (blog)")
+
+
+def cost_rows(results: ArenaResults) -> list:
+    """One row per contestant: µs per decision (stored), what it needed, its algorithm file's lines of code."""
+    us = results.stored.metrics["decision_us"]
+    rows = []
+    for r in results.rows:
+        n = r["needs"]
+        if n["model"]:
+            needed = "model + derivatives" if n["derivatives"] else "model"
+        else:
+            steps = n["env_steps"]
+            secs = n["train_seconds"]
+            needed = ("nothing (floor)" if steps is None else
+                      f"{steps:,.0f} env steps" + (f", {secs:,.0f} s training" if secs else ""))
+        rows.append([r["name"], r["family"], f"{us[r['name']]:,.0f}", needed, r["source"], r["lines_of_code"]])
+    return rows
+
+
+def mean_success(results: ArenaResults, name: str, changes=None) -> float:
+    """A row's success rate averaged over every level of every change (the robustness summary)."""
+    changes = [c["name"] for c in results.config["changes"]] if changes is None else changes
+    vals = [np.mean(results.robustness(c)[name]) for c in changes if name in results.robustness(c)]
+    return float(np.mean(vals)) if vals else float("nan")
+
+
+def best_of(summaries: dict, names, key: str, better: str = "max"):
+    """(name, value) of the best row among ``names`` in column ``key``."""
+    vals = {n: summaries[n][key].value for n in names if n in summaries and np.isfinite(summaries[n][key].value)}
+    pick = max(vals, key=vals.get) if better == "max" else min(vals, key=vals.get)
+    return pick, vals[pick]
