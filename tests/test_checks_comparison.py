@@ -23,6 +23,10 @@ def heavy_ok():  # what the arena finds (the checker's heavy_pole_truth is block
     return {"clamped LQR": True, "MPC": True, "LQR on 2 forces": True, "random": False}
 
 
+def length_ok():
+    return "clamped LQR"
+
+
 # ------------------------------------------------------------ plausible mistakes
 def paired_unpaired(a, b, n_boot, seed):
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -53,10 +57,19 @@ def heavy_missing_one():
     return {"clamped LQR": True, "MPC": True}
 
 
+def length_learned():  # fails some nominal starts already
+    return "REINFORCE"
+
+
+def length_ideal():  # the reference row without the actuator limit
+    return "LQR"
+
+
 CASES = [
     ("paired_success_ci", "12.1", paired_ok, [(paired_unpaired, "independently"), (paired_reversed, "b - a")]),
     ("gentle_gain", "12.2", gentle_ok, [(gentle_report002, "peak force"), (gentle_wrong_sign, "sign convention")]),
     ("heavy_pole_prediction", "12.3", heavy_ok, [(heavy_all_fail, "wrong for"), (heavy_missing_one, "one True/False")]),
+    ("uncertain_length_choice", "12.4", length_ok, [(length_learned, "wanted at least"), (length_ideal, "limit")]),
 ]
 
 globals().update(checker_contract(comparison_checks, CASES))

@@ -16,7 +16,7 @@ import numpy as np
 from ._block import answers
 from ._core import CheckFailed, call_student, passed
 
-__all__ = ["gentle_gain", "heavy_pole_prediction", "paired_success_ci"]
+__all__ = ["gentle_gain", "heavy_pole_prediction", "paired_success_ci", "uncertain_length_choice"]
 
 #: Exercise 12.2's specification, on the first SPEC_EPISODES of the balance trial.
 SPEC = {"success": 1.0, "peak_force": 1.5, "centre": 0.95}
@@ -24,6 +24,10 @@ SPEC_EPISODES = 100
 #: Exercise 12.3: the contestants whose fate under a doubled pole mass the student predicts.
 HEAVY = ("clamped LQR", "MPC", "LQR on 2 forces", "random")
 HEAVY_EPISODES = 100
+#: Exercise 12.4: the pole length is known to within ±30 %; the choice must balance at both ends.
+LENGTH_FACTORS = (0.7, 1.3)
+LENGTH_EPISODES = 100
+LENGTH_SUCCESS = 0.99
 
 
 def _pair(a, b, n_boot, seed):
@@ -74,7 +78,7 @@ def paired_success_ci(fn) -> None:
                               f"{b.mean():.3f} (b), n_boot = {n_boot}, seed = {seed}:\n  expected: "
                               f"({want[0]:.5f}, {want[1]:.5f})\n  got:      ({low:.5f}, {high:.5f})\n"
                               f"Hint: {remark}{hint}")
-    return passed(ex, "Your paired interval matches the one the leader table uses for differences.")
+    return passed(ex, "Your paired interval resamples the shared starts once for both contestants.")
 
 
 # -------------------------------------------------------------------- 12.2
@@ -152,3 +156,42 @@ def heavy_pole_prediction(fn) -> None:
                           + ", ".join(f"{n}: {truth[n]}" for n in wrong) + f"). Hint: {hint}")
     return passed(ex, "Your prediction matches the arena: " + ", ".join(f"{n} {'survives' if truth[n] else 'fails'}"
                                                                         for n in HEAVY) + ".")
+
+
+# -------------------------------------------------------------------- 12.4
+@answers()  # a choice to defend: the checker runs it; no package function makes the choice
+def uncertain_length_choice(fn) -> None:
+    """Check ``fn() -> name``: a registered contestant that balances with the pole length 30 % off either way."""
+    from ..compare import ENTRIES, Plant, balance_trial, build_contestants, run
+
+    ex = "12.4"
+    hint = ("read the pole-length panel of the chapter's robustness figure: which rows stay at 100 % from x0.71 "
+            "to x1.41 without being redesigned? A row that ignores the actuator limit (the plain LQR) is not a "
+            "robot you can build, and a row that already fails some nominal starts will not do better on a "
+            "robot it never saw.")
+    name = call_student(fn, exercise=ex)
+    known = [e.name for e in ENTRIES]
+    if not isinstance(name, str) or name not in known:
+        raise CheckFailed(f"Exercise {ex}: return the name of one contestant of the registry, one of {known}; "
+                          f"got {name!r}. Hint: {hint}")
+    built, missing = build_contestants(names=[name])
+    if missing:
+        raise CheckFailed(f"Exercise {ex}: {name} cannot play here ({missing[0].reason}); choose a row that "
+                          f"the leader table shows. Hint: {hint}")
+    contestant = built[0]
+    if contestant.ideal_actuator:
+        raise CheckFailed(f"Exercise {ex}: {name} ignores the actuator's ±10 N limit (it is the table's reference "
+                          f"row, not a controller for this robot). Hint: {hint}")
+    trial = balance_trial(LENGTH_EPISODES)
+    rates = {}
+    for f in LENGTH_FACTORS:
+        plant = Plant().replace(length=Plant().params.length * f)
+        rates[f] = float(run(contestant, trial, plant).success.mean())
+    short = [f for f, r in rates.items() if r < LENGTH_SUCCESS]
+    if short:
+        raise CheckFailed(f"Exercise {ex}: {name}, designed or trained for the nominal pole, balances "
+                          + ", ".join(f"{100 * rates[f]:.0f} % with the length x{f:g}" for f in LENGTH_FACTORS)
+                          + f" of the first {LENGTH_EPISODES} starts (wanted at least {100 * LENGTH_SUCCESS:.0f} % "
+                          f"at both ends). Hint: {hint}")
+    return passed(ex, f"{name} balances " + " and ".join(f"{100 * rates[f]:.0f} % at x{f:g}" for f in LENGTH_FACTORS)
+                  + " of the starts without knowing the length; now defend it in words.")

@@ -305,7 +305,8 @@ def run(contestant, trial: Trial, plant: Plant | None = None, record: bool = Fal
     ValueError
         If the contestant returns forces of the wrong shape, or NaN for a running episode.
     """
-    from ..rl.runtime import torch_threads
+    import contextlib
+    import sys
 
     plant = Plant() if plant is None else plant
     if not isinstance(trial, Trial):
@@ -330,7 +331,14 @@ def run(contestant, trial: Trial, plant: Plant | None = None, record: bool = Fal
         states[0] = s
         forces = np.zeros((T, M, E))
     contestant.reset(E)
-    with torch_threads(1):
+    # torch is pinned to one thread while it plays (a force policy never loads torch: nothing to pin)
+    if "torch" in sys.modules:
+        from ..rl.runtime import torch_threads
+
+        pinned = torch_threads(1)
+    else:
+        pinned = contextlib.nullcontext()
+    with pinned:
         for t in range(T):
             obs = s if noise is None else s + noise[t][None]
             f = np.asarray(contestant.decide(obs, U[:, t], active), dtype=np.float64)
