@@ -11,6 +11,8 @@ trains or simulates.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from ..compare import BALANCE_COLUMNS, SWINGUP_COLUMNS, Missing, summarize
@@ -171,7 +173,9 @@ def plot_learning(stored):
         steps = a[f"{name}_env_steps"]
         for ax, what in zip(axes, ("gap", "distance")):
             vals = np.where(np.isfinite(a[f"{name}_{what}"]), a[f"{name}_{what}"], np.nan)
-            q1, med, q3 = np.nanpercentile(vals, [25, 50, 75], axis=0)
+            with warnings.catch_warnings():  # an iteration where every seed's gain is unstable has no quartiles
+                warnings.simplefilter("ignore", RuntimeWarning)
+                q1, med, q3 = np.nanpercentile(vals, [25, 50, 75], axis=0)
             ax.plot(steps, med, color=colour, label=f"{label} (median of {vals.shape[0]} seeds)")
             ax.fill_between(steps, q1, q3, color=colour, alpha=0.2)
     n = a["identify_steps"]
