@@ -187,11 +187,10 @@ def uncertain_length_choice(fn) -> None:
     for f in LENGTH_FACTORS:
         plant = Plant().replace(length=Plant().params.length * f)
         rates[f] = float(run(contestant, trial, plant).success.mean())
-    short = [f for f, r in rates.items() if r < LENGTH_SUCCESS]
-    if short:
-        raise CheckFailed(f"Exercise {ex}: {name}, designed or trained for the nominal pole, balances "
-                          + ", ".join(f"{100 * rates[f]:.0f} % with the length x{f:g}" for f in LENGTH_FACTORS)
-                          + f" of the first {LENGTH_EPISODES} starts (wanted at least {100 * LENGTH_SUCCESS:.0f} % "
-                          f"at both ends). Hint: {hint}")
+        if rates[f] < LENGTH_SUCCESS:  # one end is enough to fail
+            raise CheckFailed(f"Exercise {ex}: {name}, designed or trained for the nominal pole, balances "
+                              f"{100 * rates[f]:.0f} % of the first {LENGTH_EPISODES} starts with the length x{f:g} "
+                              f"(wanted at least {100 * LENGTH_SUCCESS:.0f} % at both ends, x"
+                              + " and x".join(f"{v:g}" for v in LENGTH_FACTORS) + f"). Hint: {hint}")
     return passed(ex, f"{name} balances " + " and ".join(f"{100 * rates[f]:.0f} % at x{f:g}" for f in LENGTH_FACTORS)
                   + " of the starts without knowing the length; now defend it in words.")
