@@ -35,6 +35,10 @@ parts:
       - file: book/rewards
       - file: book/actor_critic
       - file: book/value_based
+  - caption: "Part IV. Control against learning"
+    numbered: true
+    chapters:
+      - file: book/comparison
   - caption: Back matter
     chapters:
       - file: book/references

@@ -68,7 +68,7 @@ from ._block import BLOCKED_MESSAGE, ReferenceBlocked, answers, blocked, blockin
 #: its own chapter's dependencies only (not torch for the LQR exercises, nor
 #: cvxpy and sympy for the RL ones).
 CHAPTER_MODULES = ("prerequisites", "eom", "linearisation", "lqr", "limits", "swingup", "lqr_trees", "rl",
-                   "rewards", "actor_critic", "value_based")
+                   "rewards", "actor_critic", "value_based", "comparison")
 
 
 def _exports(module: str) -> list[str]:
