@@ -33,7 +33,7 @@ from ..rl import (TEST_SEED, SarsaConfig, SarsaPolicy, evaluate_policies, evalua
                   train_sarsa_batched)
 from ._study import Budget, Check, study
 
-__all__ = ["BOOK_FIGURE_10_4", "FIG_10_2_ALPHAS", "SOLVE", "SWEEP_ALPHAS", "THRESHOLDS", "checkpoint_policies",
+__all__ = ["BOOK_FIGURE_10_4", "EXPLORE", "FIG_10_2_ALPHAS", "SOLVE", "SWEEP_ALPHAS", "THRESHOLDS", "checkpoint_policies",
            "fig_configs", "solve_configs", "sweep_configs"]
 
 CHAPTER = "ch-value-based"
@@ -75,9 +75,10 @@ def sweep_configs(seeds, episodes=50, alphas=None) -> list:
             for n, values in alphas.items() for a in values for s in seeds]
 
 
-def solve_configs(env_id, seeds, episodes=None, every=25) -> list:
-    """The environment's SOLVE configuration for each seed, keeping the weights every ``every`` episodes."""
-    fields = dict(SOLVE[env_id])
+def solve_configs(env_id, seeds, episodes=None, every=25, **changes) -> list:
+    """The environment's SOLVE configuration (with ``changes``) for each seed, keeping the weights every ``every``
+    episodes."""
+    fields = dict(SOLVE[env_id], **changes)
     if episodes is not None:
         fields["episodes"] = episodes
     marks = tuple(range(every, fields["episodes"] + 1, every))
@@ -227,10 +228,11 @@ def run_cap(budget: Budget, out) -> dict:
 
 
 # ------------------------------------------------------ three environments
-def solve_one(env_id, seeds, episodes, every, test_episodes) -> dict:
-    """Train SOLVE[env_id] on every seed (one batch) and test each kept policy greedily: arrays of the study."""
+def solve_one(env_id, seeds, episodes, every, test_episodes, **changes) -> dict:
+    """Train SOLVE[env_id] (with ``changes``) on every seed (one batch) and test each kept policy greedily: arrays
+    of the study."""
     start = time.perf_counter()
-    results = train_sarsa_batched(solve_configs(env_id, seeds, episodes, every))
+    results = train_sarsa_batched(solve_configs(env_id, seeds, episodes, every, **changes))
     trained = time.perf_counter()
     marks = sorted(results[0].snapshots)
     policies = [p for r in results for p in checkpoint_policies(r).values()]
@@ -288,3 +290,39 @@ def run_solve(budget: Budget, out) -> dict:
               "every": budget["every"], "test_episodes": budget.test_episodes, "test_seed": TEST_SEED,
               "thresholds": THRESHOLDS}
     return {"config": config, "seeds": seeds, "metrics": metrics}
+
+
+# ------------------------------------------------- CartPole, with exploration
+#: The test of the chapter's explanation of CartPole's stuck seeds (zero weights and epsilon = 0 never try the
+#: other action): the same SOLVE configuration with epsilon-greedy exploration that decays over the run.
+EXPLORE = {"CartPole-v1": dict(epsilon=0.1, epsilon_decay=0.995)}
+
+
+def _verify_explore(stored):
+    every = stored.summary["config"]["every"]
+    a = stored.arrays("cartpole")
+    result = train_sarsa(solve_configs("CartPole-v1", [0], every, every, **EXPLORE["CartPole-v1"])[0])
+    return [Check(f"CartPole-v1 with exploration, seed 0, first {every} training returns", a["returns"][0, :every],
+                  result.episode_returns)]
+
+
+@study("sarsa_cartpole_explore", book=Budget(seeds=2, episodes=50, test_episodes=10, extra={"every": 25}),
+       full=Budget(seeds=10, episodes=500, test_episodes=100, extra={"every": 50}), chapter=CHAPTER,
+       verify=_verify_explore)
+def run_explore(budget: Budget, out) -> dict:
+    """sarsa_solve's CartPole with epsilon-greedy exploration (EXPLORE): do the stuck seeds get unstuck?"""
+    seeds = list(range(budget.seeds))
+    arrays = solve_one("CartPole-v1", seeds, budget.episodes, budget["every"], budget.test_episodes,
+                       **EXPLORE["CartPole-v1"])
+    np.savez_compressed(out / "cartpole.npz", returns=arrays["returns"].astype(np.float32), marks=arrays["marks"],
+                        tests=arrays["tests"].astype(np.float32))
+    threshold = THRESHOLDS["CartPole-v1"]
+    reach = episodes_to_threshold(arrays["marks"], arrays["tests"], threshold)
+    final = arrays["tests"][:, -1].mean(axis=1)
+    metrics = {"threshold": threshold, "episodes_to_threshold": reach,
+               "fraction_reached": float(np.mean([r is not None for r in reach])),
+               "final_test_mean": final.tolist(), "best_test_mean": arrays["tests"].mean(axis=2).max(axis=1).tolist(),
+               "seconds": arrays["seconds"]}
+    return {"config": {"solve": dict(SOLVE["CartPole-v1"], **EXPLORE["CartPole-v1"], episodes=budget.episodes),
+                       "every": budget["every"], "test_episodes": budget.test_episodes, "test_seed": TEST_SEED},
+            "seeds": seeds, "metrics": metrics}
