@@ -22,12 +22,18 @@ help:
 	@echo "make unit       the fast tests only (no book, notebooks or browser)"
 	@echo "make bench      run the benchmarks in benchmarks/"
 
+# pip installs without compiling every module (15,894 files; about 115 s on this machine): each
+# module is compiled the first time a process imports it, and written next to its source. That
+# needs bytecode writing on, so the course's commands unset PYTHONDONTWRITEBYTECODE (set on some
+# machines, this one included); without that every process would compile every import again.
+unexport PYTHONDONTWRITEBYTECODE
+
 venv: $(STAMP)
 
 $(STAMP): requirements.txt pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -r requirements.txt
+	$(BIN)/python -m pip install --quiet --no-compile -r requirements.txt
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
 	$(BIN)/python -m ipykernel install --sys-prefix --name python3 --display-name "Python 3 (cart-pole course)" > /dev/null
 	touch $(STAMP)
