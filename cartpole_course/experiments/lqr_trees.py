@@ -32,11 +32,11 @@ from ..basins import basin_of_attraction
 from ..energy import energy_shaping_policy
 from ..lqr import finite_horizon_lqr, upright_discrete_system
 from ..lqr_trees_variant import NearestPointPolicy, control_points, convergence_step, point_gains
-from ..mpc import MPCController
 from ..lqr_trees import LQRTree, build_tree
 from ..lqr_trees_reach import reach_test
 from ..params import CartPoleParams
 from ..simulate import linear_policy, simulate, wrap_angle
+from . import limits
 from ._study import Budget, Check, study
 
 __all__ = ["PARAMS", "FORCE_LIMIT", "REGION", "BUILD", "blog_gain", "energy_policy", "grid", "basin_map",
@@ -60,7 +60,7 @@ VARIANT = {"n_points": 20, "seed": 0, "near": ((-0.3, 0.3), (-1.0, 1.0)), "wide"
            (-2.0, 2.0)), "theta": (-math.pi / 2, math.pi / 2), "theta_dot": (-100.0, 100.0), "steps": 500,
            "eps": 0.01, "x_threshold": 1e6}
 #: The actuator-limits chapter's MPC window and grid.
-MPC_WINDOW = {"n": 11, "theta": 0.2, "theta_dot": 0.8, "horizon": 50}
+MPC_WINDOW = {**limits.WINDOW, "horizon": 50}  # the actuator-limits chapter's window and horizon
 
 
 def variant_params():
@@ -99,16 +99,13 @@ def variant_steps(points, gains, theta, theta_dot, steps=None):
 
 
 def mpc_controller():
-    """The actuator-limits chapter's MPC: N = 50, terminal reward, |F| <= 1 N, the QP handed to OSQP."""
-    Ts, Ta = upright_discrete_system(PARAMS)
-    return MPCController(Ts, Ta, np.diag([-5.0, -1.0, -5.0, -1.0]), -1.0, MPC_WINDOW["horizon"], FORCE_LIMIT,
-                         terminal_reward="lqr", backend="osqp")
+    """The actuator-limits chapter's MPC (:func:`cartpole_course.experiments.limits.mpc_controller`)."""
+    return limits.mpc_controller()
 
 
 def mpc_window():
-    """The MPC window's grid: ``(theta (n,), theta_dot (n,))``."""
-    w = MPC_WINDOW
-    return np.linspace(-w["theta"], w["theta"], w["n"]), np.linspace(-w["theta_dot"], w["theta_dot"], w["n"])
+    """The MPC window's grid: ``(theta (n,), theta_dot (n,))``, the actuator-limits study's."""
+    return limits.window(MPC_WINDOW["n"])
 
 
 def blog_gain(params=PARAMS):
