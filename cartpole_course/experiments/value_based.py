@@ -247,6 +247,17 @@ def episodes_to_threshold(marks, tests, threshold) -> list:
     return [int(marks[np.argmax(row >= threshold)]) if (row >= threshold).any() else None for row in means]
 
 
+def store_solve(out, env_id, arrays, threshold) -> dict:
+    """Write :func:`solve_one`'s arrays to ``out/<env>.npz``; return the run's metrics against ``threshold``."""
+    np.savez_compressed(out / f"{env_id.split('-')[0].lower()}.npz", returns=arrays["returns"].astype(np.float32),
+                        marks=arrays["marks"], tests=arrays["tests"].astype(np.float32))
+    reach = episodes_to_threshold(arrays["marks"], arrays["tests"], threshold)
+    return {"threshold": threshold, "episodes_to_threshold": reach,
+            "fraction_reached": float(np.mean([r is not None for r in reach])),
+            "final_test_mean": arrays["tests"][:, -1].mean(axis=1).tolist(),
+            "best_test_mean": arrays["tests"].mean(axis=2).max(axis=1).tolist(), "seconds": arrays["seconds"]}
+
+
 def _verify_solve(stored):
     cfg = stored.summary["config"]
     checks = []
@@ -277,15 +288,9 @@ def run_solve(budget: Budget, out) -> dict:
         joblib.delayed(solve_one)(env_id, seeds, budget.episodes, budget["every"], budget.test_episodes)
         for env_id in THRESHOLDS)
     for (env_id, threshold), arrays in zip(THRESHOLDS.items(), done):
-        np.savez_compressed(out / f"{env_id.split('-')[0].lower()}.npz", returns=arrays["returns"].astype(np.float32),
-                            marks=arrays["marks"], tests=arrays["tests"].astype(np.float32))
-        reach = episodes_to_threshold(arrays["marks"], arrays["tests"], threshold)
-        final = arrays["tests"][:, -1].mean(axis=1)
-        metrics[env_id] = {"threshold": threshold, "episodes_to_threshold": reach,
-                           "fraction_reached": float(np.mean([r is not None for r in reach])),
-                           "final_test_mean": final.tolist(), "final_fraction_at_threshold": float(np.mean(final >= threshold)),
-                           "best_test_mean": arrays["tests"].mean(axis=2).max(axis=1).tolist(),
-                           "seconds": arrays["seconds"]}
+        metrics[env_id] = store_solve(out, env_id, arrays, threshold)
+        final = np.asarray(metrics[env_id]["final_test_mean"])
+        metrics[env_id]["final_fraction_at_threshold"] = float(np.mean(final >= threshold))
     config = {"solve": {k: dict(v, episodes=budget.episodes or v["episodes"]) for k, v in SOLVE.items()},
               "every": budget["every"], "test_episodes": budget.test_episodes, "test_seed": TEST_SEED,
               "thresholds": THRESHOLDS}
@@ -314,15 +319,7 @@ def run_explore(budget: Budget, out) -> dict:
     seeds = list(range(budget.seeds))
     arrays = solve_one("CartPole-v1", seeds, budget.episodes, budget["every"], budget.test_episodes,
                        **EXPLORE["CartPole-v1"])
-    np.savez_compressed(out / "cartpole.npz", returns=arrays["returns"].astype(np.float32), marks=arrays["marks"],
-                        tests=arrays["tests"].astype(np.float32))
-    threshold = THRESHOLDS["CartPole-v1"]
-    reach = episodes_to_threshold(arrays["marks"], arrays["tests"], threshold)
-    final = arrays["tests"][:, -1].mean(axis=1)
-    metrics = {"threshold": threshold, "episodes_to_threshold": reach,
-               "fraction_reached": float(np.mean([r is not None for r in reach])),
-               "final_test_mean": final.tolist(), "best_test_mean": arrays["tests"].mean(axis=2).max(axis=1).tolist(),
-               "seconds": arrays["seconds"]}
+    metrics = store_solve(out, "CartPole-v1", arrays, THRESHOLDS["CartPole-v1"])
     return {"config": {"solve": dict(SOLVE["CartPole-v1"], **EXPLORE["CartPole-v1"], episodes=budget.episodes),
                        "every": budget["every"], "test_episodes": budget.test_episodes, "test_seed": TEST_SEED},
             "seeds": seeds, "metrics": metrics}
