@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from cartpole_course.rl import (SarsaConfig, SarsaPolicy, TileCoder, action_values, epsilon_greedy,
-                                evaluate_policies, nstep_return, train_sarsa)
+                                evaluate_policies, load_sarsa_policies, nstep_return, save_sarsa_policies,
+                                train_sarsa)
 from cartpole_course.rl.sarsa import acrobot_angles
 
 
@@ -108,6 +109,7 @@ def test_tile_coder_of_a_config():
     ("epsilon", -0.1, "epsilon must be"), ("env_id", "LunarLander-v3", "unknown environment 'LunarLander-v3'"),
     ("gamma", 1.1, "gamma"), ("max_episode_steps", 0, "max_episode_steps"), ("truncation", "cut", "truncation"),
     ("snapshots", (0,), "snapshots"), ("alpha_decay", 0.0, "alpha_decay"),
+    ("initial_value", float("inf"), "initial_value must be a finite number"),
 ])
 def test_bad_config_is_named(field, value, match):
     with pytest.raises(ValueError, match=match):
@@ -121,3 +123,48 @@ def test_bad_box_and_types_are_named():
         SarsaConfig(low=(-1.2, -0.07, 0.0), high=(0.6, 0.07))
     with pytest.raises(TypeError, match="n must be an integer"):
         SarsaConfig(n=2.0)
+
+
+def test_initial_value_is_every_q_before_learning():
+    cfg = SarsaConfig(env_id="CartPole-v1", episodes=1, max_episode_steps=1, gamma=0.99, initial_value=100.0)
+    w0 = np.full((2, cfg.tile_coder().n_features), 100.0 / 8)
+    states = np.random.default_rng(0).uniform(-0.05, 0.05, (5, 4))
+    np.testing.assert_allclose(SarsaPolicy(w0, cfg.tile_coder(), cfg.env_id).q_values(states), 100.0)
+    # bootstrapped at the step limit from q(S1, A1) = 100, the first error is 1 + 0.99 * 100 - 100 = 0: nothing moves
+    assert np.array_equal(train_sarsa(cfg).weights, w0)
+    # the limit as terminal: the error is 1 - 100, and only the first state-action's 8 weights move, by alpha/8 of it
+    result = train_sarsa(cfg, truncation="terminal")
+    moved = np.flatnonzero(result.weights != 100.0 / 8)
+    assert moved.size == 8
+    np.testing.assert_allclose(result.weights.flat[moved], 100.0 / 8 + 0.5 / 8 * (1 - 100.0))
+    zero = train_sarsa(cfg, truncation="terminal", initial_value=0.0)
+    np.testing.assert_array_equal(np.flatnonzero(zero.weights), moved)
+    np.testing.assert_allclose(zero.weights.flat[moved], 0.5 / 8 * 1.0)
+
+
+def test_saved_policies_load_as_the_same_greedy_policies(tmp_path):
+    results = [train_sarsa(SarsaConfig(env_id="CartPole-v1", episodes=3, max_episode_steps=100, gamma=0.99,
+                                       epsilon=0.2, seed=s)) for s in (0, 1)]
+    path = tmp_path / "cartpole_policies.npz"
+    save_sarsa_policies(path, [r.policy for r in results])
+    loaded = load_sarsa_policies(path)
+    states = np.random.default_rng(1).uniform(-0.3, 0.3, (200, 4))
+    for r, p in zip(results, loaded):
+        assert p.env_id == "CartPole-v1" and np.array_equal(p.weights, r.weights)
+        np.testing.assert_array_equal(p.q_values(states), r.policy.q_values(states))
+    with np.load(path, allow_pickle=False) as f:  # arrays only: it loads without pickle
+        assert f["weights"].shape == (2, 2, results[0].policy.coder.n_features)
+
+
+def test_saving_and_loading_bad_input_is_named(tmp_path):
+    a = train_sarsa(SarsaConfig(env_id="CartPole-v1", episodes=1, max_episode_steps=5)).policy
+    b = train_sarsa(SarsaConfig(env_id="CartPole-v1", episodes=1, max_episode_steps=5, tiles_per_dim=4)).policy
+    with pytest.raises(ValueError, match="another environment, tile coder"):
+        save_sarsa_policies(tmp_path / "x.npz", [a, b])
+    with pytest.raises(ValueError, match="at least one"):
+        save_sarsa_policies(tmp_path / "x.npz", [])
+    with pytest.raises(FileNotFoundError, match="no saved SARSA policies"):
+        load_sarsa_policies(tmp_path / "missing.npz")
+    np.savez(tmp_path / "other.npz", weights=np.zeros(3))
+    with pytest.raises(ValueError, match="not a SARSA policy file"):
+        load_sarsa_policies(tmp_path / "other.npz")

@@ -22,17 +22,19 @@ RUNS = [dict(seed=0, n=1, alpha=0.5), dict(seed=1, n=4, alpha=0.3, epsilon=0.1),
     dict(episodes=4, max_episode_steps=250, snapshots=(1, 4)),
     dict(episodes=4, max_episode_steps=250, truncation="terminal", hash_size=128, alpha_decay=0.999,
          epsilon_decay=1.2),
-], ids=["plain", "hashed-decays-terminal"])
+    dict(episodes=4, max_episode_steps=250, initial_value=-40.0, snapshots=(2,)),
+], ids=["plain", "hashed-decays-terminal", "initial-value"])
 def test_mountain_car_runs_equal_their_single_runs(shared):
     configs = [SarsaConfig(**run, **shared) for run in RUNS]
     for single, batched in zip(map(train_sarsa, configs), train_sarsa_batched(configs)):
         assert _same(single, batched)
 
 
-@pytest.mark.parametrize("env_id, steps", [("Acrobot-v1", 120), ("CartPole-v1", 200)])
-def test_acrobot_and_cartpole_runs_equal_their_single_runs(env_id, steps):
-    configs = [SarsaConfig(env_id=env_id, episodes=3, max_episode_steps=steps, tiles_per_dim=6, gamma=0.99, **run)
-               for run in RUNS[:3]]
+@pytest.mark.parametrize("env_id, steps, init", [("Acrobot-v1", 120, 0.0), ("CartPole-v1", 200, 0.0),
+                                                  ("CartPole-v1", 200, 100.0)])
+def test_acrobot_and_cartpole_runs_equal_their_single_runs(env_id, steps, init):
+    configs = [SarsaConfig(env_id=env_id, episodes=3, max_episode_steps=steps, tiles_per_dim=6, gamma=0.99,
+                           initial_value=init, **run) for run in RUNS[:3]]
     for single, batched in zip(map(train_sarsa, configs), train_sarsa_batched(configs)):
         assert _same(single, batched)
 

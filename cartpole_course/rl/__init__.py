@@ -49,7 +49,7 @@ from .io import load_policies, load_policy, save_policies, save_policy
 from .random_policy import RandomPolicy, random_baseline
 from .lanes import AcrobotLanes, CartPoleLanes, MountainCarLanes
 from .sarsa import (ENVIRONMENTS, SarsaConfig, SarsaPolicy, SarsaResult, action_values, epsilon_greedy,
-                    nstep_return)
+                    load_sarsa_policies, nstep_return, save_sarsa_policies)
 from .sarsa import train as train_sarsa
 from .sarsa_batched import evaluate_greedy as evaluate_sarsa_greedy
 from .sarsa_batched import train_batched as train_sarsa_batched
@@ -108,6 +108,8 @@ __all__ = [
     "epsilon_greedy",
     "nstep_return",
     "train_sarsa",
+    "save_sarsa_policies",
+    "load_sarsa_policies",
     "train_sarsa_batched",
     "evaluate_sarsa_greedy",
     "REWARDS",

@@ -58,7 +58,7 @@ import numpy as np
 from .tiles import TileCoder
 
 __all__ = ["ENVIRONMENTS", "SarsaConfig", "SarsaEnvironment", "SarsaPolicy", "SarsaResult", "action_values",
-           "epsilon_greedy", "nstep_return", "train"]
+           "epsilon_greedy", "load_sarsa_policies", "nstep_return", "save_sarsa_policies", "train"]
 
 
 # ---------------------------------------------------------- environments
@@ -157,6 +157,9 @@ class SarsaConfig:
     """Truncate episodes after this many steps (None: no limit, Sutton and Barto's MountainCar)."""
     truncation: str = "bootstrap"
     """At a step limit: bootstrap from the last state, or treat it as terminal (a common mistake)."""
+    initial_value: float = 0.0
+    """q̂'s value for every state and action before learning: each weight starts at initial_value / n_tilings
+    (0: the book's zero weights; above the true values it is optimistic and makes a greedy agent explore)."""
     epsilon_decay: float = 1.0
     """Episode k explores with min(1, epsilon * epsilon_decay**k) (report 004 prints e^0.1: a growth)."""
     alpha_decay: float = 1.0
@@ -180,6 +183,8 @@ class SarsaConfig:
             raise ValueError(f"SarsaConfig.epsilon must be in [0, 1], got {self.epsilon!r}")
         if not (0.0 <= self.gamma <= 1.0):
             raise ValueError(f"SarsaConfig.gamma must be in [0, 1], got {self.gamma!r}")
+        if not (isinstance(self.initial_value, (int, float, np.number)) and math.isfinite(self.initial_value)):
+            raise ValueError(f"SarsaConfig.initial_value must be a finite number, got {self.initial_value!r}")
         for name in ("epsilon_decay", "alpha_decay"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
@@ -307,6 +312,65 @@ class SarsaPolicy:
         return np.argmax(self.q_values(obs), axis=-1).astype(np.int64)
 
 
+#: The format tag of :func:`save_sarsa_policies`' files.
+SARSA_FORMAT = "cartpole_course.sarsa_policies/1"
+
+
+def save_sarsa_policies(path, policies) -> None:
+    """Write greedy SARSA policies that share one tile coder to a portable ``.npz`` (arrays only, no pickle).
+
+    The file holds the weights, shape (P, n_actions, n_features), the coder's
+    box, tilings, tiles, offsets and hash size, and the environment id;
+    :func:`load_sarsa_policies` rebuilds the same policies from it.
+    """
+    policies = list(policies)
+    if not policies:
+        raise ValueError("save_sarsa_policies needs at least one SarsaPolicy, got 0")
+    first = policies[0]
+    for i, p in enumerate(policies):
+        if not isinstance(p, SarsaPolicy):
+            raise TypeError(f"policy {i} is a {type(p).__name__}, not a SarsaPolicy")
+        c, c0 = p.coder, first.coder
+        same = (p.env_id == first.env_id and p.weights.shape == first.weights.shape
+                and np.array_equal(c.low, c0.low) and np.array_equal(c.high, c0.high)
+                and np.array_equal(c.tiles_per_dim, c0.tiles_per_dim) and np.array_equal(c.offsets, c0.offsets)
+                and c.hash_size == c0.hash_size)
+        if not same:
+            raise ValueError(f"policy {i} has another environment, tile coder or weight shape than policy 0; "
+                             "save them in separate files")
+    c = first.coder
+    np.savez_compressed(path, format=np.array(SARSA_FORMAT), env_id=np.array(first.env_id),
+                        weights=np.stack([p.weights for p in policies]), low=c.low, high=c.high,
+                        n_tilings=np.array(c.n_tilings), tiles_per_dim=c.tiles_per_dim, offsets=c.offsets,
+                        hash_size=np.array(-1 if c.hash_size is None else c.hash_size))
+
+
+def load_sarsa_policies(path) -> list:
+    """The greedy policies written by :func:`save_sarsa_policies`, as :class:`SarsaPolicy` objects.
+
+    Raises
+    ------
+    FileNotFoundError
+        If there is no file at ``path``.
+    ValueError
+        If the file is not one of :func:`save_sarsa_policies`.
+    """
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no saved SARSA policies at {path}")
+    with np.load(path, allow_pickle=False) as f:
+        if "format" not in f.files or str(f["format"]) != SARSA_FORMAT:
+            raise ValueError(f"{path} is not a SARSA policy file of format {SARSA_FORMAT} "
+                             "(written by cartpole_course.rl.sarsa.save_sarsa_policies)")
+        hash_size = int(f["hash_size"])
+        coder = TileCoder(f["low"], f["high"], int(f["n_tilings"]), f["tiles_per_dim"], f["offsets"],
+                          None if hash_size < 0 else hash_size)
+        env_id = str(f["env_id"])
+        return [SarsaPolicy(w, coder, env_id) for w in f["weights"]]
+
+
 # ---------------------------------------------------------------- result
 @dataclass
 class SarsaResult:
@@ -340,7 +404,7 @@ def train(config: SarsaConfig | None = None, **overrides) -> SarsaResult:
     env = spec.make()
     coder = cfg.tile_coder()
     n_actions = int(env.action_space.n)
-    w = np.zeros((n_actions, coder.n_features))
+    w = np.full((n_actions, coder.n_features), cfg.initial_value / cfg.n_tilings)
     rng = np.random.default_rng((cfg.seed, 1))
     n, gamma, limit = cfg.n, cfg.gamma, cfg.max_episode_steps
     bootstrap_truncated = cfg.truncation == "bootstrap"

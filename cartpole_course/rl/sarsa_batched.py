@@ -87,7 +87,7 @@ def train_batched(configs) -> list:
     # the nA values of one tile share a cache line; S holds each tile's flat offset into W (lane, tile), so
     # q(S, a) = sum over the tilings of Wf[S + a]. Lanes whose runs are done are dropped once they are the most.
     w = dict(
-        rid=np.arange(R), W=np.zeros((R, F, nA)),
+        rid=np.arange(R), W=np.full((R, F, nA), cfg.initial_value / nt),
         n=np.array([c.n for c in configs], dtype=np.int64),
         eps=np.array([c.epsilon_at(0) for c in configs]),  # this episode's epsilon
         step=np.array([c.alpha for c in configs]) / cfg.n_tilings,  # this update's step size
