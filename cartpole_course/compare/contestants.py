@@ -32,7 +32,7 @@ from ..params import CartPoleParams
 from .arena import Plant
 from .protocol import ActionPolicy, Contestant, ForcePolicy, GainsPolicy, Needs, NotLanded
 
-__all__ = ["ENTRIES", "Entry", "Missing", "Q_LQR", "REINFORCE_MEMBERS", "R_LQR", "SearchPolicy", "build_contestants", "get_entry",
+__all__ = ["ENTRIES", "Entry", "Missing", "Q_LQR", "REINFORCE_MEMBERS", "R_LQR", "SARSA_STUDY", "SearchPolicy", "TREE_STUDIES", "build_contestants", "get_entry",
            "lqr_design"]
 
 #: Report 002's state weight, per step of the 50 Hz model.
@@ -224,13 +224,22 @@ class _TreeRun:
         return self.policy(states)
 
 
+#: Where the LQR-tree row's tree comes from, in order of preference: Part IV's tree, built for the arena's plant
+#: (``lqr_tree_arena``), then the LQR-trees chapter's own (built for the blog's robot and 1 N).
+TREE_STUDIES = ("lqr_tree_arena", "lqr_trees")
+
+
 def _lqr_tree(plant, results):
     mod = _module("lqr_trees")
-    path = Path(results if results is not None else _results_root()) / "lqr_trees" / "tree.npz"
-    if not path.exists():
-        raise NotLanded(f"no stored tree at {path} (the LQR-trees chapter's study)")
-    tree = mod.LQRTree.load(path)
-    note = f"stored tree of {tree.n_nodes} nodes, its forces clipped to {tree.force_limit:g} N by the tree"
+    root = Path(results if results is not None else _results_root())
+    paths = [root / name / "tree.npz" for name in TREE_STUDIES]
+    trees = [(p, mod.LQRTree.load(p)) for p in paths if p.exists()]
+    if not trees:
+        raise NotLanded(f"no stored tree at {' or '.join(str(p) for p in paths)} (the LQR-trees chapter's study, "
+                        "or Part IV's lqr_tree_arena)")
+    path, tree = next(((p, t) for p, t in trees if t.params == plant.params), trees[0])
+    note = (f"stored tree of {tree.n_nodes} nodes ({path.parent.name}), its forces clipped to "
+            f"{tree.force_limit:g} N by the tree")
     if tree.params != plant.params:
         note += (f"; built for another robot (pole length {tree.params.length:g} m) than this plant's "
                  f"({plant.params.length:g} m); not rebuilt here")
@@ -356,20 +365,32 @@ def _pg_cartpole(plant, results, config, label):
                       source, "ch-actor-critic", f"{len(policies)} trained seeds, {episodes} episodes each")
 
 
+#: The value-based chapter's study whose CartPole policies play for n-step SARSA: its best CartPole recipe
+#: (optimistic initial values: 10 of 10 seeds reach 475).
+SARSA_STUDY = "sarsa_cartpole_optimistic"
+
+
 def _sarsa(plant, results):
-    mod = _module("rl.sarsa")
-    loader = getattr(mod, "load_sarsa_policies", None)
-    if loader is None:
-        stored = _stored("sarsa_solve", results)
-        solved = stored.summary["metrics"]["CartPole-v1"].get("fraction_reached")
-        raise NotLanded("results/sarsa_solve stores the returns and tests of each CartPole seed "
-                        f"({solved:.0%} of the seeds reached 475), not their weights; nothing is retrained here")
+    sarsa = _module("rl.sarsa")
     from ..task import CartPoleTask
 
-    stored = _stored("sarsa_solve", results)
-    policies = loader(stored.file("cartpole_policies.npz"))
+    stored = _stored(SARSA_STUDY, results)
+    path = stored.file("cartpole_policies.npz")
+    if not path.exists():
+        raise NotLanded(f"results/{SARSA_STUDY} stores no weights (cartpole_policies.npz); recompute it with "
+                        f"`python -m cartpole_course.experiments {SARSA_STUDY} --full`")
+    policies = sarsa.load_sarsa_policies(path)
+    returns = stored.arrays("cartpole")["returns"].astype(np.float64)  # CartPole: one point per step
+    m = stored.summary["metrics"]
+    cfg = stored.summary["config"]["solve"]
     return Contestant("n-step SARSA", "learned", ActionPolicy(policies, CartPoleTask(), greedy=True),
-                      Needs(False, False), "rl/sarsa.py", "ch-value-based", f"{len(policies)} trained seeds, greedy")
+                      Needs(False, False, env_steps=float(returns.sum(axis=1).mean()),
+                            train_seconds=float(m["seconds"]["training"]) / len(policies),
+                            note=f"{len(policies)} seeds x {cfg['episodes']} episodes; seconds: the batch's training "
+                                 "time over its seeds"),
+                      "rl/sarsa.py", "ch-value-based",
+                      f"the final weights of {len(policies)} trained seeds ({SARSA_STUDY}: n = {cfg['n']}, "
+                      f"epsilon = {cfg['epsilon']:g}), greedy")
 
 
 def _entry(name, family, chapter, source, build, redesign=False, description=""):

@@ -132,6 +132,52 @@ def run_lqr_learning(budget: Budget, out) -> dict:
     return {"config": config, "seeds": seeds, "metrics": metrics}
 
 
+# ----------------------------------------------------------- lqr_tree_arena
+def _arena_tree_args(budget: Budget) -> tuple:
+    """build_tree's arguments for the arena's plant: Gymnasium's robot, its actuator, the LQR-trees chapter's
+    sampling region and options."""
+    from .lqr_trees import BUILD, REGION
+
+    plant = Plant()
+    return (plant.params, plant.force_limit, REGION, 0), {**BUILD, **budget["build"]}
+
+
+def _verify_arena_tree(stored):
+    from ..lqr_trees import LQRTree, build_tree
+
+    args, options = _arena_tree_args(stored.budget)
+    tree = LQRTree.load(stored.file("tree.npz"))
+    again = build_tree(*args, **{**options, "max_rounds": 2})
+    n = again.n_nodes
+    return [Check(f"rebuilt tree, first 2 rounds: node array {name}", getattr(tree, name)[:n], getattr(again, name))
+            for name in ("x", "u", "K", "S", "next")]
+
+
+@study("lqr_tree_arena", book=Budget(seeds=1, extra={"build": {"max_rounds": 3}}),
+       full=Budget(seeds=1, extra={"build": {}}), chapter="ch-comparison", verify=_verify_arena_tree)
+def run_arena_tree(budget: Budget, out) -> dict:
+    """The LQR-tree of Part IV: the LQR-trees chapter's build, for the arena's plant (Gymnasium's robot, 10 N)."""
+    import time
+
+    from ..lqr_trees import build_tree
+
+    args, options = _arena_tree_args(budget)
+    start = time.process_time()
+    tree = build_tree(*args, **options)
+    cpu = time.process_time() - start
+    tree.save(out / "tree.npz")
+    info = tree.info
+    metrics = {"branches": tree.n_branches, "nodes": tree.n_nodes, "entry_nodes": int(tree.entry.sum()),
+               "rho_goal": info["rho_goal"], "rounds": info["rounds"], "samples": info["samples"],
+               "converged": info["converged"], "best_consecutive": info["best_consecutive"],
+               "build_cpu_seconds": round(cpu, 1)}
+    import dataclasses
+
+    config = {"params": dataclasses.asdict(args[0]),
+              "force_limit": args[1], "region": [list(r) for r in args[2]], "seed": args[3], "build": options}
+    return {"config": config, "seeds": [args[3]], "metrics": metrics}
+
+
 # --------------------------------------------------------------- comparison
 #: How each array of :class:`~cartpole_course.compare.Episodes` is stored.
 ARRAY_TYPES = {"lengths": np.int16, "failed": np.bool_, "success": np.bool_, "settle_step": np.int16,

@@ -17,6 +17,12 @@
     The same code on MountainCar-v0, Acrobot-v1 and CartPole-v1, many seeds,
     each tested greedily every few episodes by the one evaluator,
     :func:`cartpole_course.rl.evaluate_policies`, on 100 test episodes.
+``sarsa_cartpole_explore``, ``sarsa_cartpole_optimistic``
+    ``sarsa_solve``'s CartPole again, with ε-greedy exploration (``EXPLORE``)
+    or with optimistic initial values (``OPTIMISTIC``) instead of zero weights.
+
+The three-environment studies also store each seed's final greedy policy
+(``<env>_policies.npz``, :func:`cartpole_course.rl.save_sarsa_policies`).
 
 Every run is :func:`cartpole_course.rl.train_sarsa` of its configuration (the
 batched trainer gives exactly that), so each study's ``verify`` trains one run
@@ -29,11 +35,11 @@ import time
 
 import numpy as np
 
-from ..rl import (TEST_SEED, SarsaConfig, SarsaPolicy, evaluate_policies, evaluate_sarsa_greedy, train_sarsa,
-                  train_sarsa_batched)
+from ..rl import (TEST_SEED, SarsaConfig, SarsaPolicy, evaluate_policies, evaluate_sarsa_greedy,
+                  load_sarsa_policies, save_sarsa_policies, train_sarsa, train_sarsa_batched)
 from ._study import Budget, Check, study
 
-__all__ = ["BOOK_FIGURE_10_4", "EXPLORE", "FIG_10_2_ALPHAS", "SOLVE", "SWEEP_ALPHAS", "THRESHOLDS", "checkpoint_policies",
+__all__ = ["BOOK_FIGURE_10_4", "EXPLORE", "OPTIMISTIC", "FIG_10_2_ALPHAS", "SOLVE", "SWEEP_ALPHAS", "THRESHOLDS", "checkpoint_policies",
            "fig_configs", "solve_configs", "sweep_configs"]
 
 CHAPTER = "ch-value-based"
@@ -238,6 +244,7 @@ def solve_one(env_id, seeds, episodes, every, test_episodes, **changes) -> dict:
     policies = [p for r in results for p in checkpoint_policies(r).values()]
     tests = greedy_test(policies, test_episodes).reshape(len(seeds), len(marks), test_episodes)
     return {"returns": np.stack([r.episode_returns for r in results]), "marks": np.array(marks), "tests": tests,
+            "policies": [r.policy for r in results],
             "seconds": {"training": round(trained - start, 1), "testing": round(time.perf_counter() - trained, 1)}}
 
 
@@ -248,9 +255,13 @@ def episodes_to_threshold(marks, tests, threshold) -> list:
 
 
 def store_solve(out, env_id, arrays, threshold) -> dict:
-    """Write :func:`solve_one`'s arrays to ``out/<env>.npz``; return the run's metrics against ``threshold``."""
-    np.savez_compressed(out / f"{env_id.split('-')[0].lower()}.npz", returns=arrays["returns"].astype(np.float32),
+    """Write :func:`solve_one`'s arrays to ``out/<env>.npz`` and each seed's final greedy policy to
+    ``out/<env>_policies.npz`` (:func:`~cartpole_course.rl.save_sarsa_policies`); return the run's metrics
+    against ``threshold``."""
+    name = env_id.split('-')[0].lower()
+    np.savez_compressed(out / f"{name}.npz", returns=arrays["returns"].astype(np.float32),
                         marks=arrays["marks"], tests=arrays["tests"].astype(np.float32))
+    save_sarsa_policies(out / f"{name}_policies.npz", arrays["policies"])
     reach = episodes_to_threshold(arrays["marks"], arrays["tests"], threshold)
     return {"threshold": threshold, "episodes_to_threshold": reach,
             "fraction_reached": float(np.mean([r is not None for r in reach])),
@@ -297,29 +308,55 @@ def run_solve(budget: Budget, out) -> dict:
     return {"config": config, "seeds": seeds, "metrics": metrics}
 
 
-# ------------------------------------------------- CartPole, with exploration
-#: The test of the chapter's explanation of CartPole's stuck seeds (zero weights and epsilon = 0 never try the
-#: other action): the same SOLVE configuration with epsilon-greedy exploration that decays over the run.
+# ------------------------------------------- CartPole, with exploration or optimism
+#: Tests of the chapter's explanation of CartPole's stuck seeds (zero weights are pessimistic under +1 a step,
+#: and epsilon = 0 never tries the other action): the same SOLVE configuration with epsilon-greedy exploration
+#: that decays over the run ...
 EXPLORE = {"CartPole-v1": dict(epsilon=0.1, epsilon_decay=0.995)}
+#: ... or with optimistic initial values: q-hat starts at 100 for every state and action, above any discounted
+#: return of the task (at most (1 - 0.99^500) / (1 - 0.99) = 99.3), as zero weights are for MountainCar's -1 a step.
+OPTIMISTIC = {"CartPole-v1": dict(initial_value=100.0)}
+_VARIANT_BUDGETS = dict(book=Budget(seeds=2, episodes=50, test_episodes=10, extra={"every": 25}),
+                        full=Budget(seeds=10, episodes=500, test_episodes=100, extra={"every": 50}))
 
 
-def _verify_explore(stored):
+def final_policy_check(stored, env_id, episodes=5) -> Check:
+    """Seed 0's stored final policy (``<env>_policies.npz``), tested again by the one evaluator, against the stored
+    greedy test after the last episode."""
+    name = env_id.split("-")[0].lower()
+    policy = load_sarsa_policies(stored.file(f"{name}_policies.npz"))[0]
+    again = one_evaluator_test([policy], env_id, episodes)[0]
+    return Check(f"{env_id}, seed 0's stored final policy, first {episodes} test episodes",
+                 stored.arrays(name)["tests"][0, -1, :episodes], again)
+
+
+def _verify_variant(stored, changes, label):
     every = stored.summary["config"]["every"]
     a = stored.arrays("cartpole")
-    result = train_sarsa(solve_configs("CartPole-v1", [0], every, every, **EXPLORE["CartPole-v1"])[0])
-    return [Check(f"CartPole-v1 with exploration, seed 0, first {every} training returns", a["returns"][0, :every],
-                  result.episode_returns)]
+    result = train_sarsa(solve_configs("CartPole-v1", [0], every, every, **changes)[0])
+    return [Check(f"CartPole-v1 {label}, seed 0, first {every} training returns", a["returns"][0, :every],
+                  result.episode_returns),
+            final_policy_check(stored, "CartPole-v1")]
 
 
-@study("sarsa_cartpole_explore", book=Budget(seeds=2, episodes=50, test_episodes=10, extra={"every": 25}),
-       full=Budget(seeds=10, episodes=500, test_episodes=100, extra={"every": 50}), chapter=CHAPTER,
-       verify=_verify_explore)
-def run_explore(budget: Budget, out) -> dict:
-    """sarsa_solve's CartPole with epsilon-greedy exploration (EXPLORE): do the stuck seeds get unstuck?"""
+def _run_variant(budget, out, changes) -> dict:
     seeds = list(range(budget.seeds))
-    arrays = solve_one("CartPole-v1", seeds, budget.episodes, budget["every"], budget.test_episodes,
-                       **EXPLORE["CartPole-v1"])
+    arrays = solve_one("CartPole-v1", seeds, budget.episodes, budget["every"], budget.test_episodes, **changes)
     metrics = store_solve(out, "CartPole-v1", arrays, THRESHOLDS["CartPole-v1"])
-    return {"config": {"solve": dict(SOLVE["CartPole-v1"], **EXPLORE["CartPole-v1"], episodes=budget.episodes),
+    return {"config": {"solve": dict(SOLVE["CartPole-v1"], **changes, episodes=budget.episodes),
                        "every": budget["every"], "test_episodes": budget.test_episodes, "test_seed": TEST_SEED},
             "seeds": seeds, "metrics": metrics}
+
+
+@study("sarsa_cartpole_explore", **_VARIANT_BUDGETS, chapter=CHAPTER,
+       verify=lambda stored: _verify_variant(stored, EXPLORE["CartPole-v1"], "with exploration"))
+def run_explore(budget: Budget, out) -> dict:
+    """sarsa_solve's CartPole with epsilon-greedy exploration (EXPLORE): do the stuck seeds get unstuck?"""
+    return _run_variant(budget, out, EXPLORE["CartPole-v1"])
+
+
+@study("sarsa_cartpole_optimistic", **_VARIANT_BUDGETS, chapter=CHAPTER,
+       verify=lambda stored: _verify_variant(stored, OPTIMISTIC["CartPole-v1"], "with optimistic initial values"))
+def run_optimistic(budget: Budget, out) -> dict:
+    """sarsa_solve's CartPole with optimistic initial values (OPTIMISTIC) and no exploration."""
+    return _run_variant(budget, out, OPTIMISTIC["CartPole-v1"])
