@@ -82,8 +82,8 @@ def test_the_stored_lqr_tree_plays_as_its_own_policy():
     from cartpole_course.physics import step_unchecked
 
     built, missing = build_contestants(names=["LQR-tree"])
-    assert not missing and built[0].extra["tree"].params.length == 1.0  # built for the blog's robot
-    assert "another robot" in built[0].note
+    assert not missing and built[0].extra["tree"].params == CartPoleParams()  # Part IV's tree, for this plant
+    assert "lqr_tree_arena" in built[0].note and "another robot" not in built[0].note
     trial = balance_trial(2, steps=20)
     ep = run(built[0], trial, record=True)
     policy, s = built[0].extra["tree"].policy, trial.starts.copy()
@@ -100,8 +100,44 @@ def test_report004_agents_come_from_pg_cartpole():
     assert all(c.needs.env_steps > 0 and not c.needs.model for c in built)
 
 
-def test_rows_without_playable_weights_say_why():
-    _, missing = build_contestants(names=["actor-critic (blog, vanilla)", "n-step SARSA"])
+def test_without_part_iv_tree_the_lqr_trees_chapter_tree_plays_and_says_so(tmp_path):
+    import shutil
+
+    from cartpole_course.experiments import RESULTS
+
+    (tmp_path / "lqr_trees").mkdir()
+    shutil.copy(RESULTS / "lqr_trees" / "tree.npz", tmp_path / "lqr_trees" / "tree.npz")
+    built, missing = build_contestants(names=["LQR-tree"], results=tmp_path)
+    assert not missing and built[0].extra["tree"].params.length == 1.0  # built for the blog's robot
+    assert "another robot" in built[0].note and "(lqr_trees)" in built[0].note
+
+
+def test_sarsa_plays_the_stored_final_weights_of_its_study():
+    from cartpole_course.compare.contestants import SARSA_STUDY
+    from cartpole_course.experiments import load_results
+    from cartpole_course.rl import TEST_SEED, evaluate_policies
+
+    built, missing = build_contestants(names=["n-step SARSA"])
+    assert not missing and built[0].members == 10 and SARSA_STUDY in built[0].note
+    stored = load_results(SARSA_STUDY)
+    assert built[0].needs.env_steps == stored.arrays("cartpole")["returns"].sum(axis=1).mean()
+    # its members are the stored policies: the one evaluator gives the study's last greedy test of seed 0
+    member = built[0].policy.policies[0]
+    returns = evaluate_policies([member], 3, TEST_SEED, greedy=True).returns[0]
+    np.testing.assert_array_equal(returns, stored.arrays("cartpole")["tests"][0, -1, :3])
+
+
+def test_rows_without_playable_weights_say_why(tmp_path):
+    import shutil
+
+    from cartpole_course.compare.contestants import SARSA_STUDY
+    from cartpole_course.experiments import RESULTS
+
+    _, missing = build_contestants(names=["actor-critic (blog, vanilla)"])
     reasons = {m.name: m.reason for m in missing}
     assert "non-finite weights" in reasons["actor-critic (blog, vanilla)"]
-    assert "not their weights" in reasons["n-step SARSA"]
+    # a SARSA study stored before the studies kept their weights
+    shutil.copytree(RESULTS / SARSA_STUDY, tmp_path / SARSA_STUDY)
+    (tmp_path / SARSA_STUDY / "cartpole_policies.npz").unlink()
+    _, missing = build_contestants(names=["n-step SARSA"], results=tmp_path)
+    assert "stores no weights" in missing[0].reason
