@@ -235,11 +235,54 @@ def _verify_arena(stored):
     return checks
 
 
-def _timing(contestants, repeats) -> dict:
-    out = {}
-    for c in contestants:
-        out[c.name] = decision_time(c, repeats=1 if c.name == "search" else repeats)
+#: Contestants whose jobs take longest (they go first, so that the two workers finish together).
+_SLOW_FIRST = ("MPC", "search", "LQR-tree", "energy shaping")
+#: Entries rebuilt for every changed plant in the robustness sweeps (the rows "NAME, redesigned").
+REDESIGNED = ("clamped LQR", "MPC")
+
+
+def _play(name: str, budget: Budget) -> dict:
+    """One contestant through every trial, the robustness sweeps and the decision timing: one worker's job.
+
+    It builds the contestant itself (from its registry entry), so nothing but arrays and numbers crosses
+    between processes; every episode's randomness comes from its trial, so a job's result does not depend on
+    the process or on the other jobs.
+    """
+    plant = Plant()
+    build_contestants(plant, names=[name])  # once to warm up: the row's design time is not the process's imports
+    built, missing = build_contestants(plant, names=[name])
+    if not built:
+        return {"name": name, "missing": missing[0]}
+    c = built[0]
+    trials = make_trials(budget)
+    dt = plant.params.dt
+    n = _subset_for(c, budget)
+    out = {"name": name, "arrays": {}, "metrics": {}, "robustness": {}}
+    for tname, trial in trials.items():
+        if n is not None and tname == "basin":
+            continue  # a map of the search would take hours
+        cols = SWINGUP_COLUMNS if tname == "swingup" else BALANCE_COLUMNS
+        ep = run(c, trial if n is None else trial.subset(slice(0, n)), plant)
+        out["arrays"][tname] = {f"{key(c.name)}__{k}": v for k, v in _store(ep).items()}
+        entry = {k: e.as_list() for k, e in summarize(ep, dt, cols).items()}
+        entry["episodes"] = int(ep.lengths.shape[1])
+        out["metrics"][tname] = entry
+    if c.name != "search":
+        robust = trials["balance"].subset(slice(0, budget["robust_episodes"]))
+        for change in CHANGES:
+            out["robustness"][change.name] = sweep([c], robust, change, plant)
+    out["row"] = {"name": c.name, "family": c.family, "chapter": c.chapter, "members": c.members,
+                  "source": c.source, "lines_of_code": lines_of_code(c.source), "note": c.note,
+                  "ideal_actuator": c.ideal_actuator, "needs": c.needs}
+    out["decision_us"] = decision_time(c, repeats=1 if c.name == "search" else budget["timing_repeats"])
     return out
+
+
+def _redesign(name: str, budget: Budget) -> dict:
+    """The robustness rows of entry ``name`` rebuilt for every changed plant: one worker's job."""
+    plant = Plant()
+    robust = make_trials(budget)["balance"].subset(slice(0, budget["robust_episodes"]))
+    return {change.name: sweep([], robust, change, plant, redesigned=[get_entry(name)]) for change in CHANGES}
 
 
 @study("comparison",
@@ -250,39 +293,46 @@ def _timing(contestants, repeats) -> dict:
                                                         "search_episodes": 5, "robust_episodes": 100,
                                                         "timing_repeats": 20}),
        chapter="ch-comparison", verify=_verify_arena)
-def run_comparison(budget: Budget, out) -> dict:
-    """Every landed contestant on the same plant: balance, wide starts, basin grid, swing-up, robustness, cost."""
+def run_comparison(budget: Budget, out, n_jobs: int = 2) -> dict:
+    """Every landed contestant on the same plant: balance, wide starts, basin grid, swing-up, robustness, cost.
+
+    Each contestant (and each redesigned entry of the robustness sweeps) is one job; the jobs run on
+    ``n_jobs`` processes, and the results do not depend on ``n_jobs``.
+    """
+    import joblib
+
+    from ..compare import ENTRIES
+
     plant = Plant()
-    contestants, missing = build_contestants(plant)
     trials = make_trials(budget)
-    dt = plant.params.dt
+    names = [e.name for e in ENTRIES]
+    order = sorted(names, key=lambda nm: (nm not in _SLOW_FIRST, _SLOW_FIRST.index(nm) if nm in _SLOW_FIRST else 0))
+    jobs = [joblib.delayed(_play)(nm, budget) for nm in order] + [joblib.delayed(_redesign)(nm, budget)
+                                                                  for nm in REDESIGNED]
+    done = joblib.Parallel(n_jobs=n_jobs)(jobs)
+    played = {d["name"]: d for d in done[:len(order)]}
+    redesigned = dict(zip(REDESIGNED, done[len(order):]))
+    ran = [played[nm] for nm in names if "missing" not in played[nm]]
+    missing = [played[nm]["missing"] for nm in names if "missing" in played[nm]]
     metrics = {t: {} for t in TRIALS}
-    for tname, trial in trials.items():
+    for tname in TRIALS:
         arrays = {}
-        cols = SWINGUP_COLUMNS if tname == "swingup" else BALANCE_COLUMNS
-        for c in contestants:
-            n = _subset_for(c, budget)
-            if n is not None and tname == "basin":
-                continue  # a map of the search would take hours
-            ep = run(c, trial if n is None else trial.subset(slice(0, n)), plant)
-            arrays.update({f"{key(c.name)}__{k}": v for k, v in _store(ep).items()})
-            metrics[tname][c.name] = {k: e.as_list() for k, e in summarize(ep, dt, cols).items()}
-            metrics[tname][c.name]["episodes"] = int(ep.lengths.shape[1])
+        for d in ran:
+            if tname in d["arrays"]:
+                arrays.update(d["arrays"][tname])
+                metrics[tname][d["name"]] = d["metrics"][tname]
         np.savez_compressed(out / f"{tname}.npz", **arrays)
-    robust = trials["balance"].subset(slice(0, budget["robust_episodes"]))
-    redesign = [get_entry(n) for n in ("clamped LQR", "MPC")]
-    quick = [c for c in contestants if c.name != "search"]
     rob_arrays, rob_metrics = {}, {}
     for change in CHANGES:
-        res = sweep(quick, robust, change, plant, redesigned=redesign)
+        res = {}
+        for d in ran:
+            res.update(d["robustness"].get(change.name, {}))
+        for nm in REDESIGNED:
+            res.update(redesigned[nm][change.name])
         rob_metrics[change.name] = {row: s.mean(axis=(1, 2)) for row, s in res.items()}
         rob_arrays.update({f"{key(change.name)}__{key(row)}": s.sum(axis=1).astype(np.uint8) for row, s in res.items()})
     np.savez_compressed(out / "robustness.npz", **rob_arrays)
-    rows = []
-    for c in contestants:
-        rows.append({"name": c.name, "family": c.family, "chapter": c.chapter, "members": c.members,
-                     "source": c.source, "lines_of_code": lines_of_code(c.source), "note": c.note,
-                     "ideal_actuator": c.ideal_actuator, "needs": c.needs})
+    rows = [d["row"] for d in ran]
     config = {"plant": plant.describe(), "contestants": rows,
               "missing": [{"name": m.name, "family": m.family, "chapter": m.chapter, "reason": m.reason}
                           for m in missing],
@@ -291,7 +341,7 @@ def run_comparison(budget: Budget, out) -> dict:
               "changes": [{"name": c.name, "field": c.field, "levels": list(c.levels), "unit": c.unit}
                           for c in CHANGES],
               "robust_episodes": budget["robust_episodes"], "search_episodes": budget["search_episodes"],
-              "redesigned": [e.name for e in redesign], "grid": budget["grid"]}
+              "redesigned": list(REDESIGNED), "grid": budget["grid"]}
     metrics["robustness"] = rob_metrics
-    metrics["decision_us"] = _timing(contestants, budget["timing_repeats"])
+    metrics["decision_us"] = {d["name"]: d["decision_us"] for d in ran}
     return {"config": config, "seeds": [trials["balance"].seed], "metrics": metrics}
