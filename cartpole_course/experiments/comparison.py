@@ -248,6 +248,9 @@ def _play(name: str, budget: Budget) -> dict:
     between processes; every episode's randomness comes from its trial, so a job's result does not depend on
     the process or on the other jobs.
     """
+    import time
+
+    start = time.perf_counter()
     plant = Plant()
     build_contestants(plant, names=[name])  # once to warm up: the row's design time is not the process's imports
     built, missing = build_contestants(plant, names=[name])
@@ -275,6 +278,7 @@ def _play(name: str, budget: Budget) -> dict:
                   "source": c.source, "lines_of_code": lines_of_code(c.source), "note": c.note,
                   "ideal_actuator": c.ideal_actuator, "needs": c.needs}
     out["decision_us"] = decision_time(c, repeats=1 if c.name == "search" else budget["timing_repeats"])
+    out["seconds"] = round(time.perf_counter() - start, 1)
     return out
 
 
@@ -344,4 +348,5 @@ def run_comparison(budget: Budget, out, n_jobs: int = 2) -> dict:
               "redesigned": list(REDESIGNED), "grid": budget["grid"]}
     metrics["robustness"] = rob_metrics
     metrics["decision_us"] = {d["name"]: d["decision_us"] for d in ran}
+    metrics["job_seconds"] = {d["name"]: d["seconds"] for d in ran}  # wall time of each contestant's job
     return {"config": config, "seeds": [trials["balance"].seed], "metrics": metrics}
