@@ -193,9 +193,15 @@ _STORED = Budget(seeds=5, episodes=60, max_episode_steps=300, test_episodes=20, 
                  extra=dict(rollouts=16))
 
 
+#: ac_blog at the blog's size: the batched trainer measured 218,000 steps per CPU second for five seeds
+#: (benchmarks/bench_actor_critic.py), about 22 CPU minutes per configuration.
+_BLOG_SIZE = Budget(seeds=5, episodes=500, max_episode_steps=1000, test_episodes=20, test_steps=1000,
+                    extra=dict(rollouts=128))
+
+
 @study("ac_blog", book=Budget(seeds=2, episodes=15, max_episode_steps=200, test_episodes=10, test_steps=200,
                               extra=dict(rollouts=16)),
-       full=_STORED,
+       full=_BLOG_SIZE,
        chapter="ch-actor-critic", verify=_verify)
 def run_blog(budget: Budget, out) -> dict:
     """The blog's actor-critic at full size: vanilla, vanilla with Adam, stabilised; S seeds each."""
