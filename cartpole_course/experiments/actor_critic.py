@@ -3,8 +3,8 @@
 ``python -m cartpole_course.experiments NAME --full`` stores each in ``results/NAME``:
 
 ``ac_blog``
-    The blog's run (the issue asks for 500 epochs × 128 rollouts to depth
-    1000, γ = 0.995; we store a smaller size, see ``_STORED``) for three
+    The blog's run at the blog's size (500 epochs × 128 rollouts to depth
+    1000, γ = 0.995, ``_BLOG_SIZE``) for three
     configurations, 5 seeds each: ``vanilla`` (every fix off, plain gradient
     descent), ``vanilla_adam`` (every fix off but Adam, the optimiser the blog
     names) and ``stabilised`` (every fix on).
@@ -185,10 +185,9 @@ def _verify(stored, epochs=2) -> list:
     return checks
 
 
-#: What we store. The issue asks for the blog's size (500 epochs x 128 rollouts to depth 1000, 5 seeds):
-#: 15 runs of up to 64 M steps for ac_blog and 30 for the ablation, about 2.5 CPU hours per configuration
-#: at the ~50,000 steps per CPU second measured on this machine. On the shared machine we had about one
-#: CPU hour for every study, so we store 60 epochs x 16 rollouts to depth 300 (about 1/180 of the steps).
+#: The size of ac_sensitivity (and, with _SMALL, of ac_ablation): 60 epochs x 16 rollouts to depth 300,
+#: about 1/180 of the blog's steps. They were sized when the trainer was thought to need ~2.5 CPU hours
+#: per configuration at the blog's size; batched, it needs about 22 minutes (see _BLOG_SIZE).
 _STORED = Budget(seeds=5, episodes=60, max_episode_steps=300, test_episodes=20, test_steps=300,
                  extra=dict(rollouts=16))
 
