@@ -98,17 +98,23 @@ def test_policies(policies, config: ActorCriticConfig, n_episodes: int, depth: i
             "balanced": survived & ~fell, "upright_fraction": upright, "mean_abs_x": mean_abs_x}
 
 
-def _train_grouped(names, budget, seeds) -> dict:
-    """Train every configuration; those that share a task are trained together (one batch)."""
+def _train_grouped(names, budget, seeds, n_jobs: int = 2) -> dict:
+    """Train every configuration; those that share a task are trained together (one batch).
+
+    The batches run side by side on ``n_jobs`` processes, the largest first.
+    Each run is seeded on its own, so the results do not depend on ``n_jobs``.
+    """
+    import joblib
+
     groups = {}
     for name in names:
         cfg = config_for(name, budget)
         groups.setdefault(repr(cfg.task), []).append((name, cfg))
-    results = {}
-    for members in groups.values():
-        for (name, _), res in zip(members, train_configs([c for _, c in members], seeds)):
-            results[name] = res
-    return results
+    batches = sorted(groups.values(), key=len, reverse=True)
+    n_jobs = max(1, min(n_jobs, len(batches)))
+    trained = joblib.Parallel(n_jobs=n_jobs)(
+        joblib.delayed(train_configs)([c for _, c in members], seeds) for members in batches)
+    return {name: res for members, results in zip(batches, trained) for (name, _), res in zip(members, results)}
 
 
 def _run_configs(names, budget, out) -> dict:
