@@ -3,8 +3,8 @@
 ``python -m cartpole_course.experiments NAME --full`` stores each in ``results/NAME``:
 
 ``ac_blog``
-    The blog's run (the issue asks for 500 epochs × 128 rollouts to depth
-    1000, γ = 0.995; we store a smaller size, see ``_STORED``) for three
+    The blog's run at the blog's size (500 epochs × 128 rollouts to depth
+    1000, γ = 0.995, ``_BLOG_SIZE``) for three
     configurations, 5 seeds each: ``vanilla`` (every fix off, plain gradient
     descent), ``vanilla_adam`` (every fix off but Adam, the optimiser the blog
     names) and ``stabilised`` (every fix on).
@@ -98,17 +98,23 @@ def test_policies(policies, config: ActorCriticConfig, n_episodes: int, depth: i
             "balanced": survived & ~fell, "upright_fraction": upright, "mean_abs_x": mean_abs_x}
 
 
-def _train_grouped(names, budget, seeds) -> dict:
-    """Train every configuration; those that share a task are trained together (one batch)."""
+def _train_grouped(names, budget, seeds, n_jobs: int = 2) -> dict:
+    """Train every configuration; those that share a task are trained together (one batch).
+
+    The batches run side by side on ``n_jobs`` processes, the largest first.
+    Each run is seeded on its own, so the results do not depend on ``n_jobs``.
+    """
+    import joblib
+
     groups = {}
     for name in names:
         cfg = config_for(name, budget)
         groups.setdefault(repr(cfg.task), []).append((name, cfg))
-    results = {}
-    for members in groups.values():
-        for (name, _), res in zip(members, train_configs([c for _, c in members], seeds)):
-            results[name] = res
-    return results
+    batches = sorted(groups.values(), key=len, reverse=True)
+    n_jobs = max(1, min(n_jobs, len(batches)))
+    trained = joblib.Parallel(n_jobs=n_jobs)(
+        joblib.delayed(train_configs)([c for _, c in members], seeds) for members in batches)
+    return {name: res for members, results in zip(batches, trained) for (name, _), res in zip(members, results)}
 
 
 def _run_configs(names, budget, out) -> dict:
@@ -185,17 +191,22 @@ def _verify(stored, epochs=2) -> list:
     return checks
 
 
-#: What we store. The issue asks for the blog's size (500 epochs x 128 rollouts to depth 1000, 5 seeds):
-#: 15 runs of up to 64 M steps for ac_blog and 30 for the ablation, about 2.5 CPU hours per configuration
-#: at the ~50,000 steps per CPU second measured on this machine. On the shared machine we had about one
-#: CPU hour for every study, so we store 60 epochs x 16 rollouts to depth 300 (about 1/180 of the steps).
+#: The size of ac_sensitivity (and, with _SMALL, of ac_ablation): 60 epochs x 16 rollouts to depth 300,
+#: about 1/180 of the blog's steps. They were sized when the trainer was thought to need ~2.5 CPU hours
+#: per configuration at the blog's size; batched, it needs about 22 minutes (see _BLOG_SIZE).
 _STORED = Budget(seeds=5, episodes=60, max_episode_steps=300, test_episodes=20, test_steps=300,
                  extra=dict(rollouts=16))
 
 
+#: ac_blog at the blog's size: the batched trainer measured 218,000 steps per CPU second for five seeds
+#: (benchmarks/bench_actor_critic.py), about 22 CPU minutes per configuration.
+_BLOG_SIZE = Budget(seeds=5, episodes=500, max_episode_steps=1000, test_episodes=20, test_steps=1000,
+                    extra=dict(rollouts=128))
+
+
 @study("ac_blog", book=Budget(seeds=2, episodes=15, max_episode_steps=200, test_episodes=10, test_steps=200,
                               extra=dict(rollouts=16)),
-       full=_STORED,
+       full=_BLOG_SIZE,
        chapter="ch-actor-critic", verify=_verify)
 def run_blog(budget: Budget, out) -> dict:
     """The blog's actor-critic at full size: vanilla, vanilla with Adam, stabilised; S seeds each."""
