@@ -19,6 +19,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import time
+
 import numpy as np
 
 from ..compare import (BALANCE_COLUMNS, CHANGES, SWINGUP_COLUMNS, Episodes, Plant, QuadraticTask, balance_trial,
@@ -157,8 +160,6 @@ def _verify_arena_tree(stored):
        full=Budget(seeds=1, extra={"build": {}}), chapter="ch-comparison", verify=_verify_arena_tree)
 def run_arena_tree(budget: Budget, out) -> dict:
     """The LQR-tree of Part IV: the LQR-trees chapter's build, for the arena's plant (Gymnasium's robot, 10 N)."""
-    import time
-
     from ..lqr_trees import build_tree
 
     args, options = _arena_tree_args(budget)
@@ -171,8 +172,6 @@ def run_arena_tree(budget: Budget, out) -> dict:
                "rho_goal": info["rho_goal"], "rounds": info["rounds"], "samples": info["samples"],
                "converged": info["converged"], "best_consecutive": info["best_consecutive"],
                "build_cpu_seconds": round(cpu, 1)}
-    import dataclasses
-
     config = {"params": dataclasses.asdict(args[0]),
               "force_limit": args[1], "region": [list(r) for r in args[2]], "seed": args[3], "build": options}
     return {"config": config, "seeds": [args[3]], "metrics": metrics}
@@ -248,8 +247,6 @@ def _play(name: str, budget: Budget) -> dict:
     between processes; every episode's randomness comes from its trial, so a job's result does not depend on
     the process or on the other jobs.
     """
-    import time
-
     start = time.perf_counter()
     plant = Plant()
     build_contestants(plant, names=[name])  # once to warm up: the row's design time is not the process's imports
