@@ -210,6 +210,13 @@ class LQRTree:
         shape = s.shape[:-1]
         return node.reshape(shape), inside.reshape(shape), value.reshape(shape)
 
+    def in_goal_funnel(self, states) -> np.ndarray:
+        """Whether each state lies in the goal's funnel, :math:`V_0(s) \\le \\rho_0`, shape (...)."""
+        s = as_state(states)
+        flat = s.reshape(-1, 4)
+        V = quadratic_forms(flat, self.x[:1], self.S[:1])[:, 0]
+        return (V <= self.rho[0]).reshape(s.shape[:-1])
+
     def contains(self, states) -> np.ndarray:
         """Whether each state lies in some entry node's funnel, shape (...)."""
         return self.select(states)[1]
@@ -284,8 +291,12 @@ def _plain(value):
 class TreePolicy:
     r"""Executes an :class:`LQRTree` on a batch of states; get one from :attr:`LQRTree.policy`.
 
-    On the first call each state is assigned to a node (:meth:`LQRTree.select`).
-    On later calls with a batch of the same shape, a state that is where the
+    On the first call each state is assigned to a node: the goal if the state
+    lies in the goal's funnel (whose level was found by simulating the goal's
+    LQR alone), otherwise :meth:`LQRTree.select`'s choice. (Without the first
+    rule a state near upright can be handed to a swing-up branch whose funnel
+    happens to give it a smaller :math:`V`, and that branch may swing the pole
+    far from upright on its way to the goal.) On later calls with a batch of the same shape, a state that is where the
     previous force took it (one :func:`cartpole_course.step_unchecked` of the
     tree's robot, within ``tol`` in every component; a slightly different robot
     passes this test) moves on to the successor of its node; any other state is
@@ -327,7 +338,8 @@ class TreePolicy:
             node = tree.next[self.node]
             fresh = on & ~np.all(err <= self.tol, axis=1)
         if fresh.any():
-            node[fresh] = tree.select(flat[fresh])[0]
+            chosen = tree.select(flat[fresh])[0]
+            node[fresh] = np.where(tree.in_goal_funnel(flat[fresh]), 0, chosen)
             self.n_assigned += int(fresh.sum())
         force = np.where(on, tree.force(flat, node), 0.0)
         self.node, self._prev, self._force = node, flat.copy(), force

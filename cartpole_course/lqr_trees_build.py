@@ -165,7 +165,10 @@ def run_tree(tree: LQRTree, states0, horizon: int, *, planner=None, check_every:
         Batched policy used for states outside every funnel until they enter one
         (checked every ``check_every`` steps; a state enters when it is in the
         chosen node's funnel with :math:`V_j \le` ``deep`` :math:`\rho_j`). Without one, such states are
-        assigned to their nearest node at once, as :class:`~cartpole_course.lqr_trees.TreePolicy` does.
+        assigned to their nearest node at once. (The rollouts of the build use
+        :meth:`~cartpole_course.lqr_trees.LQRTree.select` as it is;
+        :class:`~cartpole_course.lqr_trees.TreePolicy` also hands every state in
+        the goal's funnel to the goal, whose funnel the build tests on its own.)
 
     Returns
     -------
