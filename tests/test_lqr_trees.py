@@ -160,6 +160,26 @@ def test_policy_follows_successors_and_restarts_for_a_new_rollout(small_tree):
     assert pol.n_assigned == 2
 
 
+def test_policy_hands_states_in_the_goal_funnel_to_the_goal(small_tree):
+    from cartpole_course.experiments import RESULTS
+
+    # the arena's tree: near upright, select() prefers a branch node for about half of Gymnasium's starts
+    tree = LQRTree.load(RESULTS / "lqr_tree_arena" / "tree.npz")
+    starts = np.random.default_rng(0).uniform(-0.05, 0.05, (300, 4))
+    in_goal = tree.in_goal_funnel(starts)
+    chosen = tree.select(starts)[0]
+    assert in_goal.mean() > 0.9 and (chosen[in_goal] != 0).any()
+    V0 = quadratic_forms(starts, tree.x[:1], tree.S[:1])[:, 0]
+    np.testing.assert_array_equal(in_goal, V0 <= tree.rho[0])
+    pol = tree.policy
+    forces = pol(starts)
+    np.testing.assert_array_equal(pol.node, np.where(in_goal, 0, chosen))
+    np.testing.assert_array_equal(forces[in_goal], tree.force(starts[in_goal], np.zeros(in_goal.sum(), int)))
+    # and the goal's LQR keeps those starts within Gymnasium's 12 degrees for 500 steps, on the tree's robot
+    roll = simulate(tree.policy, starts[in_goal], 500, tree.params, force_limit=tree.force_limit)
+    assert np.abs(roll.states[..., 2]).max() < 0.2094 and not roll.left_track.any()
+
+
 def test_save_load_round_trip(small_tree, tmp_path):
     path = small_tree.save(tmp_path / "tree.npz")
     back = LQRTree.load(path)
