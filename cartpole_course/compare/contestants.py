@@ -32,8 +32,8 @@ from ..params import CartPoleParams
 from .arena import Plant
 from .protocol import ActionPolicy, Contestant, ForcePolicy, GainsPolicy, Needs, NotLanded
 
-__all__ = ["ENTRIES", "Entry", "Missing", "Q_LQR", "REINFORCE_MEMBERS", "R_LQR", "SARSA_STUDY", "SearchPolicy", "TREE_STUDIES", "build_contestants", "get_entry",
-           "lqr_design"]
+__all__ = ["ENTRIES", "Entry", "Missing", "Q_LQR", "REINFORCE_MEMBERS", "R_LQR", "SARSA_STUDY", "SearchPolicy",
+           "TREE_STUDIES", "build_contestants", "get_entry", "lqr_design"]
 
 #: Report 002's state weight, per step of the 50 Hz model.
 Q_LQR = 5.0 * np.eye(4)

@@ -39,8 +39,8 @@ from ..rl import (TEST_SEED, SarsaConfig, SarsaPolicy, evaluate_policies, evalua
                   load_sarsa_policies, save_sarsa_policies, train_sarsa, train_sarsa_batched)
 from ._study import Budget, Check, study
 
-__all__ = ["BOOK_FIGURE_10_4", "EXPLORE", "OPTIMISTIC", "FIG_10_2_ALPHAS", "SOLVE", "SWEEP_ALPHAS", "THRESHOLDS", "checkpoint_policies",
-           "fig_configs", "solve_configs", "sweep_configs"]
+__all__ = ["BOOK_FIGURE_10_4", "EXPLORE", "FIG_10_2_ALPHAS", "OPTIMISTIC", "SOLVE", "SWEEP_ALPHAS", "THRESHOLDS",
+           "checkpoint_policies", "fig_configs", "solve_configs", "sweep_configs"]
 
 CHAPTER = "ch-value-based"
 FIG_10_2_ALPHAS = (0.1, 0.2, 0.5)
