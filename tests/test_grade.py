@@ -178,7 +178,7 @@ def untouched(tmp_path_factory):
 
 @pytest.mark.parametrize("chapter", CHAPTERS)
 @pytest.mark.slow
-@pytest.mark.xdist_group("grading")
+@pytest.mark.xdist_group("grading-stubs")  # its own fixture: the two graded folders may build on different workers
 def test_student_version_fails_every_check_with_its_stub(untouched, chapter):
     nb, _ = gen.read_source(SOURCES / f"{chapter}.md")
     messages = gen.stub_messages(nb)
