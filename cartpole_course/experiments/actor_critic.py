@@ -193,13 +193,13 @@ def _verify(stored, epochs=2) -> list:
 
 #: The size of ac_sensitivity (and, with _SMALL, of ac_ablation): 60 epochs x 16 rollouts to depth 300,
 #: about 1/180 of the blog's steps. They were sized when the trainer was thought to need ~2.5 CPU hours
-#: per configuration at the blog's size; batched, it needs about 22 minutes (see _BLOG_SIZE).
+#: per configuration at the blog's size; batched, a configuration of 5 seeds takes about 29 minutes (_BLOG_SIZE).
 _STORED = Budget(seeds=5, episodes=60, max_episode_steps=300, test_episodes=20, test_steps=300,
                  extra=dict(rollouts=16))
 
 
-#: ac_blog at the blog's size: the batched trainer measured 218,000 steps per CPU second for five seeds
-#: (benchmarks/bench_actor_critic.py), about 22 CPU minutes per configuration.
+#: ac_blog at the blog's size. Stored at 6f84493: the two batches (vanilla + vanilla with Adam; stabilised)
+#: trained side by side in 1910 s and 1728 s, about 311 M environment steps each.
 _BLOG_SIZE = Budget(seeds=5, episodes=500, max_episode_steps=1000, test_episodes=20, test_steps=1000,
                     extra=dict(rollouts=128))
 
