@@ -40,7 +40,7 @@ def main() -> None:
             per = sum(seconds) / len(seconds)
             print(f"grading {len(seconds)} notebooks, {jobs} at a time: {wall:.1f} s wall, {per:.1f} s per notebook "
                   f"(max {max(seconds):.1f} s; {per / plain:.2f} x the plain run)")
-        print("(one notebook of the class runs an endless loop into the 30 s cell limit)")
+        print("(one notebook of the class sleeps in an endless loop into the 30 s cell limit)")
 
 
 if __name__ == "__main__":

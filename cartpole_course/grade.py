@@ -34,7 +34,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 __all__ = ["STATUSES", "Row", "find_submissions", "load_sources", "identify", "grading_notebook",
-           "grade_notebook", "grade", "write_gradebook", "write_summary", "kernel_setup", "run_check", "main"]
+           "grade_notebook", "grade", "write_gradebook", "write_summary", "kernel_setup", "checker_names",
+           "run_check", "main"]
 
 STATUSES = ("passed", "failed", "not attempted", "error", "timed out")
 MIME = "application/vnd.cartpole-course.grade+json"
@@ -57,8 +58,14 @@ class Row:
 _CHECKS = None
 
 
-def kernel_setup() -> None:
-    """First cell of every graded notebook: blocking on, figures off screen, the real checkers kept."""
+def kernel_setup(names=None) -> None:
+    """First cell of every graded notebook: blocking on, figures off screen, the real checkers kept.
+
+    ``names`` are the checkers the notebook's checks call (None: every one). Only
+    those are looked up, and so loaded: a checker module is imported on first use
+    (:mod:`cartpole_course.checks`), and loading every chapter's would import
+    torch, cvxpy and sympy into every kernel, about 4 s a notebook.
+    """
     global _CHECKS
     import types
 
@@ -66,7 +73,15 @@ def kernel_setup() -> None:
     from . import checks
 
     checks.set_blocking(True)
-    _CHECKS = types.SimpleNamespace(**{n: getattr(checks, n) for n in dir(checks) if not n.startswith("__")})
+    wanted = [n for n in dir(checks) if not n.startswith("__")] if names is None else names
+    _CHECKS = types.SimpleNamespace(**{n: getattr(checks, n) for n in wanted if hasattr(checks, n)})
+
+
+def checker_names(sources) -> list[str]:
+    """The names ``checks.<name>`` that the check cells ``sources`` (strings) use, sorted."""
+    import re
+
+    return sorted({m for src in sources for m in re.findall(r"\bchecks\.([A-Za-z_]\w*)", src)})
 
 
 def run_check(grade_id: str, exercise: str, source: str, namespace: dict, stubs: list) -> None:
@@ -183,7 +198,8 @@ def grading_notebook(student_nb, source: dict):
 
     checks = {c["grade_id"]: c for c in source["checks"]}
     by_source = {c["source"]: gid for gid, c in checks.items()}
-    cells = [nbformat.v4.new_code_cell(f"import cartpole_course.grade as {_GRADER}\n{_GRADER}.kernel_setup()")]
+    names = checker_names(c["source"] for c in source["checks"])
+    cells = [nbformat.v4.new_code_cell(f"import cartpole_course.grade as {_GRADER}\n{_GRADER}.kernel_setup({names!r})")]
     plan, placed, origin = {}, set(), {}
     present = {_is_check_cell(c, set(checks), by_source) for c in student_nb.cells}
 

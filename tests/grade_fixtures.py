@@ -121,7 +121,10 @@ def make_class(folder) -> Path:
     _write(nb, folder / "syntax_error.ipynb")
 
     nb = fresh()
-    _answer(nb, solution, "2.1", "def euler_step(state, state_dot, dt):\n    while True:\n        pass\n")
+    # never returns; it sleeps rather than spins, so that while the grader waits out the cell limit the
+    # other notebooks of the class keep the CPU (the grader's handling is the same either way)
+    _answer(nb, solution, "2.1", "import time\n\n\ndef euler_step(state, state_dot, dt):\n    while True:\n"
+                                 "        time.sleep(1)\n")
     _write(nb, folder / "endless_loop.ipynb")
 
     nb = fresh()

@@ -90,10 +90,12 @@ def test_student_check_cells_are_read_only_with_nbgrader_ids():
 def graded(tmp_path_factory):
     folder = make_class(tmp_path_factory.mktemp("class"))
     t0 = time.perf_counter()
-    rows, seconds = grade.grade(folder, src_dir=SOURCES, jobs=JOBS, cell_timeout=30, notebook_timeout=300,
+    # two at a time even under xdist: one of the class sleeps out the 30 s cell limit, and the other
+    # notebooks run beside it meanwhile
+    rows, seconds = grade.grade(folder, src_dir=SOURCES, jobs=2, cell_timeout=30, notebook_timeout=300,
                                 log=lambda *a: None)
     wall = time.perf_counter() - t0
-    print(f"\ngraded the fixture class ({len(seconds)} notebooks, {JOBS} at a time) in {wall:.1f} s: "
+    print(f"\ngraded the fixture class ({len(seconds)} notebooks, 2 at a time) in {wall:.1f} s: "
           f"{sum(seconds) / len(seconds):.1f} s per notebook")
     return folder, rows, seconds
 
