@@ -127,15 +127,45 @@ def test_sarsa_plays_the_stored_final_weights_of_its_study():
     np.testing.assert_array_equal(returns, stored.arrays("cartpole")["tests"][0, -1, :3])
 
 
+def test_a_diverged_seed_is_left_out_and_named(tmp_path):
+    import shutil
+
+    import torch
+
+    from cartpole_course.experiments import RESULTS, load_results
+
+    stored = load_results("ac_blog")
+    key = stored.summary["config"]["configs"]["vanilla"]["key"]
+    saved = torch.load(stored.file("networks.pt"), weights_only=True)["groups"][f"{key}_policy"]
+    finite = [all(bool(torch.isfinite(t).all()) for t in e["state_dict"].values()) for e in saved]
+    diverged = [s for s, ok in zip(stored.summary["seeds"], finite) if not ok]
+    assert diverged, "the stored vanilla run has no diverged seed any more: this test needs another case"
+    built, missing = build_contestants(names=["actor-critic (blog, vanilla)"])
+    assert not missing and built[0].members == sum(finite)
+    assert f"seeds {', '.join(map(str, diverged))} diverged in training" in built[0].note
+    # the members are the finite seeds, in order
+    kept = [e for e, ok in zip(saved, finite) if ok]
+    for member, entry in zip(built[0].policy.policies, kept):
+        for name, t in member.state_dict().items():
+            assert torch.equal(t, entry["state_dict"][name])
+
+    # a run of which every seed diverged has no row, and says why
+    shutil.copytree(RESULTS / "ac_blog", tmp_path / "ac_blog")
+    data = torch.load(tmp_path / "ac_blog" / "networks.pt", weights_only=True)
+    for entry in data["groups"][f"{key}_policy"]:
+        for t in entry["state_dict"].values():
+            t.fill_(float("nan"))
+    torch.save(data, tmp_path / "ac_blog" / "networks.pt")
+    _, missing = build_contestants(names=["actor-critic (blog, vanilla)"], results=tmp_path)
+    assert "non-finite weights" in missing[0].reason and "every seed" in missing[0].reason
+
+
 def test_rows_without_playable_weights_say_why(tmp_path):
     import shutil
 
     from cartpole_course.compare.contestants import SARSA_STUDY
     from cartpole_course.experiments import RESULTS
 
-    _, missing = build_contestants(names=["actor-critic (blog, vanilla)"])
-    reasons = {m.name: m.reason for m in missing}
-    assert "non-finite weights" in reasons["actor-critic (blog, vanilla)"]
     # a SARSA study stored before the studies kept their weights
     shutil.copytree(RESULTS / SARSA_STUDY, tmp_path / SARSA_STUDY)
     (tmp_path / SARSA_STUDY / "cartpole_policies.npz").unlink()

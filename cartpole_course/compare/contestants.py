@@ -328,21 +328,28 @@ def _actor_critic_blog(plant, results, run="stabilised"):
     task = ac.blog_task(force=cfg["force"], cos_sin=cfg.get("cos_sin", True))
     policies = load_policies(stored.file("networks.pt"), f"{cfg['key']}_policy", obs_dim=task.obs_dim,
                              n_actions=task.n_actions)
+    seeds = stored.summary["seeds"]
+    # A seed whose training diverged has non-finite weights: its network gives no action to play. The row
+    # plays the other seeds and says which were left out (which flatters the run: the diverged seeds would
+    # score nothing); with no finite seed there is no row.
     bad = [i for i, p in enumerate(policies)
            if not all(bool(np.all(np.isfinite(t.detach().numpy()))) for t in p.state_dict().values())]
-    if bad:
-        raise ValueError(f"the stored {run} policies of seeds {bad} have non-finite weights (the run diverged "
-                         "in training); there is nothing to play")
+    if len(bad) == len(policies):
+        raise ValueError(f"the stored {run} policies of every seed ({len(bad)}) have non-finite weights (each "
+                         "run diverged in training); there is nothing to play")
+    kept = [p for i, p in enumerate(policies) if i not in bad]
     m = stored.summary["metrics"][run]
     steps = m.get("env_steps_per_seed")
     seconds = m.get("train_seconds")
     name = "actor-critic (blog)" if run == "stabilised" else f"actor-critic (blog, {run})"
-    return Contestant(name, "learned", ActionPolicy(policies, task),
+    left_out = (f"; seeds {', '.join(str(seeds[i]) for i in bad)} diverged in training (non-finite weights) "
+                "and are left out" if bad else "")
+    return Contestant(name, "learned", ActionPolicy(kept, task),
                       Needs(False, False, env_steps=float(np.mean(steps)) if steps else None,
                             train_seconds=seconds / len(policies) if seconds else None,
                             note="trained on the blog's robot (pole 1 m, three forces, no angle limit)"),
-                      "rl/actor_critic.py", "ch-actor-critic", f"{len(policies)} trained seeds, {run} run; "
-                      "never trained on this plant's robot")
+                      "rl/actor_critic.py", "ch-actor-critic", f"{len(kept)} of {len(policies)} trained seeds, "
+                      f"{run} run; never trained on this plant's robot{left_out}")
 
 
 def _pg_cartpole(plant, results, config, label):
