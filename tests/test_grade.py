@@ -193,3 +193,19 @@ def test_student_version_fails_every_check_with_its_stub(untouched, chapter):
         assert hit, f"{chapter} {r.exercise} did not fail with a stub message: {r.message}"
         seen.update(hit)
     assert seen == set(messages), f"{chapter}: no check fails with {sorted(set(messages) - seen)}"
+
+
+def test_a_graded_kernel_loads_only_its_chapters_checkers():
+    import subprocess
+    import sys
+
+    names = grade.checker_names(c["source"] for c in grade.load_sources(SOURCES)["eom"]["checks"])
+    assert "pole_kinetic_energy" in names and all(not n.startswith("_") for n in names)
+    code = ("import sys, cartpole_course.grade as g\n"
+            f"g.kernel_setup({names!r})\n"
+            "print(sorted(m.rsplit('.', 1)[1] for m in sys.modules if m.startswith('cartpole_course.checks.')"
+            " and not m.rsplit('.', 1)[1].startswith('_')))\n"
+            "print('torch' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split("\n")
+    assert out[0] == "['eom']", out
+    assert out[1] == "False"  # the eom checkers need no torch
