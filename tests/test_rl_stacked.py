@@ -134,3 +134,40 @@ def test_report004_agents_on_acrobot():
 def test_bad_configs(cls, field, value, match):
     with pytest.raises((TypeError, ValueError), match=match):
         cls(**{field: value})
+
+
+def test_masked_adam_with_gaps_is_each_seed_alone():
+    """Masks with several runs of seeds: every seed's bits are those of its own one-seed optimiser."""
+    gen = torch.Generator().manual_seed(1)
+    S = 5
+    w0 = torch.randn(S, 4, 3, generator=gen)
+    masks = [np.array(m, dtype=bool) for m in ([1, 0, 1, 1, 0], [1, 1, 1, 1, 1], [0, 1, 0, 0, 1], [0, 0, 0, 0, 0],
+                                               [1, 0, 0, 0, 1], [1, 1, 0, 1, 1])]
+    grads = [torch.randn(S, 4, 3, generator=gen) for _ in masks]
+    stacked = torch.nn.Parameter(w0.clone())
+    ours = MaskedAdam([stacked], lr=0.01)
+    alone = [torch.nn.Parameter(w0[k:k + 1].clone()) for k in range(S)]
+    theirs = [MaskedAdam([p], lr=0.01) for p in alone]
+    for mask, g in zip(masks, grads):
+        stacked.grad = g.clone()
+        ours.step(mask)
+        for k in range(S):
+            if mask[k]:
+                alone[k].grad = g[k:k + 1].clone()
+                theirs[k].step(np.array([True]))
+    for k in range(S):
+        assert torch.equal(stacked[k:k + 1], alone[k]), k
+    assert ours.t.tolist() == [int(sum(m[k] for m in masks)) for k in range(S)]
+
+
+def test_a_sub_stack_forward_is_those_seeds_and_their_gradients_only():
+    gen = torch.Generator().manual_seed(2)
+    stack = StackedMLP([MLPPolicy(4, 2, (16, 16), generator=gen) for _ in range(4)])
+    x = torch.randn(4, 3, 4, generator=gen)
+    sub = torch.tensor([1, 3])
+    whole = stack(x)
+    part = stack(x[sub], sub)
+    assert torch.equal(part, whole[sub])
+    part.sum().backward()
+    for p in stack.parameters():
+        assert torch.all(p.grad[[0, 2]] == 0) and torch.any(p.grad[[1, 3]] != 0)

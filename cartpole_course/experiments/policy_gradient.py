@@ -180,12 +180,14 @@ def _verify(stored, episodes=15) -> list:
 
 
 _BOOK = Budget(seeds=2, episodes=6, test_episodes=5, extra=dict(eval_every=3, eval_episodes=2, variance_episodes=5))
-#: What we store. Report 004's claims are read at 95-280 episodes, so the issue's size is 500 episodes
-#: (300 on Acrobot) x 10 seeds. These agents update after every step (about 5 ms a step for 10 stacked
-#: seeds on this machine, ~190 steps per CPU second): 500 CartPole episodes near 500 steps are about
-#: 2 M steps, three CPU hours per agent. We had about one CPU hour for every study of the chapter, so
-#: we store 20 episodes of CartPole-v1 only (pg_acrobot and pg_width, which the issue also asks for,
-#: are not registered: Acrobot's untrained episodes alone last 500 steps each).
+#: What we store. Report 004's claims are read at 95-350 episodes (its runs are 400-500 episodes),
+#: so the report's size is about 300 episodes of CartPole-v1 (350 for the width study, 200 on
+#: Acrobot-v1) x 10 seeds. These agents update after every step. benchmarks/bench_pg.py measures
+#: 425 (one-step actor-critic) and 358 (REINFORCE with baseline) environment steps per CPU second
+#: for 10 stacked seeds (3.3 and 2.7 x one seed at a time); a seed that learns plays 500-step
+#: episodes, so 300 episodes x 10 seeds is up to 1.5 M steps, about an hour per agent. We store
+#: 20 episodes of CartPole-v1 only (pg_acrobot and pg_width, which the issue also asks for, are
+#: not registered: Acrobot's untrained episodes alone last 500 steps each).
 _STORED = Budget(seeds=10, episodes=20, test_episodes=10,
                  extra=dict(eval_every=10, eval_episodes=3, variance_episodes=10))
 

@@ -107,26 +107,27 @@ def train(config: OneStepACConfig | None = None, seeds=None, **overrides) -> PGR
     start = time.perf_counter()
     with torch_threads(cfg.torch_threads):
         while active.any():
+            # the seeds still training (all but those done): only their networks run
             idx = np.flatnonzero(active)
-            mask = torch.from_numpy(active.astype(np.float32))
-            x = torch.tensor(envs.obs)[:, None, :]  # (S, 1, obs_dim)
-            log_probs = torch.log_softmax(actor(x)[:, 0], dim=-1)  # (S, n_actions)
-            u = np.zeros(S)
-            u[idx] = [rngs[k].random() for k in idx]
-            actions = sample_actions(log_probs.detach().exp().numpy(), u)
+            sub = None if idx.size == S else torch.from_numpy(idx)
+            x = torch.tensor(envs.obs[idx])[:, None, :]  # (A, 1, obs_dim)
+            log_probs = torch.log_softmax(actor(x, sub)[:, 0], dim=-1)  # (A, n_actions)
+            u = np.array([rngs[k].random() for k in idx])
+            actions = np.zeros(S, dtype=np.int64)
+            actions[idx] = sample_actions(log_probs.detach().exp().numpy(), u)
             next_obs, reward, terminated, truncated = envs.step(actions, idx)
             env_steps += idx.size
 
             # delta = r + gamma v(s') - v(s), v(s') = 0 at a terminal state (semi-gradient)
-            v = critic(x)[:, 0, 0]
+            v = critic(x, sub)[:, 0, 0]
             with torch.no_grad():
-                v_next = critic(torch.tensor(next_obs)[:, None, :])[:, 0, 0]
-                v_next = v_next * torch.from_numpy((~terminated).astype(np.float32))
-                target = torch.from_numpy(reward.astype(np.float32)) + cfg.gamma * v_next
+                v_next = critic(torch.tensor(next_obs[idx])[:, None, :], sub)[:, 0, 0]
+                v_next = v_next * torch.from_numpy((~terminated[idx]).astype(np.float32))
+                target = torch.from_numpy(reward[idx].astype(np.float32)) + cfg.gamma * v_next
                 delta = target - v
-            critic_loss = (mask * 0.5 * (target - v) ** 2).sum()
-            taken = log_probs.gather(-1, torch.from_numpy(actions)[:, None])[:, 0]
-            actor_loss = -(mask * torch.from_numpy(discount_i.astype(np.float32)) * delta * taken).sum()
+            critic_loss = (0.5 * (target - v) ** 2).sum()
+            taken = log_probs.gather(-1, torch.from_numpy(actions[idx])[:, None])[:, 0]
+            actor_loss = -(torch.from_numpy(discount_i[idx].astype(np.float32)) * delta * taken).sum()
             actor_opt.zero_grad()
             critic_opt.zero_grad()
             (actor_loss + critic_loss).backward()

@@ -84,11 +84,14 @@ class ReinforceBaselineConfig:
 
 
 # ------------------------------------------------------------ the update
-def _losses(cfg, actor, critic, x, actions, returns, discounts, mask):
-    """Summed policy and baseline losses of a batch: x (S, B, d), the rest (S, B); mask (S, B) float."""
-    log_probs = torch.log_softmax(actor(x), dim=-1).gather(-1, actions[..., None])[..., 0]
+def _losses(cfg, actor, critic, x, actions, returns, discounts, mask, seeds=None):
+    """Summed policy and baseline losses of a batch: x (S, B, d), the rest (S, B); mask (S, B) float.
+
+    With ``seeds`` (A indices) the batch is those seeds' only: x (A, B, d), the rest (A, B).
+    """
+    log_probs = torch.log_softmax(actor(x, seeds), dim=-1).gather(-1, actions[..., None])[..., 0]
     if cfg.baseline:
-        v = critic(x)[..., 0]
+        v = critic(x, seeds)[..., 0]
         delta = returns - v.detach()
         critic_loss = (mask * 0.5 * (returns - v) ** 2).sum()
     else:
@@ -129,11 +132,12 @@ def train(config: ReinforceBaselineConfig | None = None, seeds=None, **overrides
             alive = np.ones(S, dtype=bool)
             while alive.any():
                 idx = np.flatnonzero(alive)
+                sub = None if idx.size == S else torch.from_numpy(idx)  # only the seeds still playing act
                 with torch.no_grad():
-                    probs = torch.softmax(actor(torch.tensor(envs.obs)[:, None, :])[:, 0], dim=-1).numpy()
-                u = np.zeros(S)
-                u[idx] = [rngs[k].random() for k in idx]
-                a = sample_actions(probs, u)
+                    probs = torch.softmax(actor(torch.tensor(envs.obs[idx])[:, None, :], sub)[:, 0], dim=-1).numpy()
+                u = np.array([rngs[k].random() for k in idx])
+                a = np.zeros(S, dtype=np.int64)  # a finished seed's action is never used (masked out)
+                a[idx] = sample_actions(probs, u)
                 observations.append(envs.obs.copy())
                 actions.append(a)
                 alives.append(alive.copy())
@@ -155,9 +159,14 @@ def train(config: ReinforceBaselineConfig | None = None, seeds=None, **overrides
             if cfg.per_step_updates:
                 for t in range(int(T.max())):
                     step_mask = live[:, t]
-                    m = torch.from_numpy(step_mask.astype(np.float32))[:, None]
-                    actor_loss, critic_loss = _losses(cfg, actor, critic, x_all[:, t:t + 1], act[:, t:t + 1],
-                                                      G[:, t:t + 1], disc[t:t + 1].expand(S, 1), m)
+                    # the seeds whose episode lasts to step t update; only their networks run
+                    sel = np.flatnonzero(step_mask)
+                    sub = None if sel.size == S else torch.from_numpy(sel)
+                    pick = (lambda a: a) if sub is None else (lambda a: a.index_select(0, sub))  # noqa: E731
+                    m = torch.from_numpy(step_mask[sel].astype(np.float32))[:, None]
+                    actor_loss, critic_loss = _losses(cfg, actor, critic, pick(x_all[:, t:t + 1]),
+                                                      pick(act[:, t:t + 1]), pick(G[:, t:t + 1]),
+                                                      disc[t:t + 1].expand(sel.size, 1), m, seeds=sub)
                     _step(actor_opt, critic_opt, actor_loss, critic_loss, step_mask)
             else:
                 # padded to the time limit, so that a seed's sums do not depend on the other seeds' lengths

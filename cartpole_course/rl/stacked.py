@@ -63,11 +63,19 @@ class StackedMLP(nn.Module):
     def n_seeds(self) -> int:
         return self.weights[0].shape[0]
 
-    def forward(self, x):
-        """Outputs (S, B, out) for inputs (S, B, in): one batched matrix product per layer."""
+    def forward(self, x, seeds=None):
+        """Outputs (S, B, out) for inputs (S, B, in): one batched matrix product per layer.
+
+        ``seeds`` (a LongTensor of A indices, optional) runs those networks only, on inputs
+        (A, B, in): each gives the bits it gives in the whole stack, and gradients reach only
+        its weights, so the seeds that have finished cost nothing.
+        """
         last = len(self.weights) - 1
         h = x
-        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+        pairs = zip(self.weights, self.biases)
+        if seeds is not None:
+            pairs = [(w.index_select(0, seeds), b.index_select(0, seeds)) for w, b in pairs]
+        for i, (w, b) in enumerate(pairs):
             if w.shape[-2] == 1:  # one output (a value): the elementwise layer (a batched product of
                 h = stacked_linear(h, w, b)  # one column rounds differently for different S)
             else:
@@ -142,27 +150,22 @@ class MaskedAdam:
         t = np.maximum(self.t, 1)
         step_size = torch.from_numpy((self.lr / (1.0 - self.beta1 ** t)).astype(np.float32))
         bc2_sqrt = torch.from_numpy(np.sqrt(1.0 - self.beta2 ** t).astype(np.float32))
-        every = bool(mask.all())
-        keep = torch.from_numpy(mask)
+        # The seeds to update, as runs of consecutive seeds [a, b): Adam's operations act in place on each
+        # run's slices (views, no copies), so that each element rounds as in one seed's run, and the
+        # cost is that of the seeds updated (a batch whose other seeds are done costs them nothing).
+        edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
+        runs = list(zip(edges[::2].tolist(), edges[1::2].tolist()))
         # separate multiplications and additions (no fused a + c * b): each rounds once, whatever the
         # tensor's size, so a seed's numbers do not depend on how many seeds are stacked
         for p, m, v in zip(self.params, self.m, self.v):
             shape = (-1,) + (1,) * (p.dim() - 1)
             g = p.grad if p.grad is not None else torch.zeros_like(p)
-            if every:
-                m.mul_(self.beta1).add_(g * (1.0 - self.beta1))
-                v.mul_(self.beta2).add_((g * g).mul_(1.0 - self.beta2))
-                denom = v.sqrt().div_(bc2_sqrt.view(shape)).add_(self.eps)
-                p.sub_(m.div(denom).mul_(step_size.view(shape)))
-            else:
-                k = keep.view(shape)
-                m_new = (m * self.beta1).add_(g * (1.0 - self.beta1))
-                v_new = (v * self.beta2).add_((g * g).mul_(1.0 - self.beta2))
-                denom = v_new.sqrt().div_(bc2_sqrt.view(shape)).add_(self.eps)
-                update = m_new.div(denom).mul_(step_size.view(shape))
-                m.copy_(torch.where(k, m_new, m))
-                v.copy_(torch.where(k, v_new, v))
-                p.sub_(torch.where(k, update, torch.zeros_like(p)))
+            for a, b in runs:
+                m_, v_, g_ = m[a:b], v[a:b], g[a:b]
+                m_.mul_(self.beta1).add_(g_ * (1.0 - self.beta1))
+                v_.mul_(self.beta2).add_((g_ * g_).mul_(1.0 - self.beta2))
+                denom = v_.sqrt().div_(bc2_sqrt[a:b].view(shape)).add_(self.eps)
+                p[a:b].sub_(m_.div(denom).mul_(step_size[a:b].view(shape)))
 
 
 class GymEnvs:
