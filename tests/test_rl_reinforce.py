@@ -240,3 +240,14 @@ def test_time_limit_option_changes_only_cut_off_episodes_and_batched_agrees():
 
 def test_default_config_has_no_bootstrap():
     assert ReinforceConfig().truncation_bootstrap is None
+
+
+@pytest.mark.parametrize("gamma", [0.0, 0.5, 0.99, 0.995, 1.0])
+def test_reward_to_go_has_the_bits_of_the_linear_filter(gamma):
+    """The batched backward loop gives scipy.signal.lfilter's numbers exactly (what the stored studies used)."""
+    import scipy.signal
+
+    rng = np.random.default_rng(3)
+    for r in (rng.normal(size=(6, 300)) * 10, np.ones((2, 3, 1000)), rng.integers(-3, 4, size=40).astype(float)):
+        ref = scipy.signal.lfilter([1.0], [1.0, -gamma], r[..., ::-1], axis=-1)[..., ::-1]
+        assert np.array_equal(reward_to_go(r, gamma), ref)

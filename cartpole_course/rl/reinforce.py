@@ -36,7 +36,6 @@ from dataclasses import dataclass, field, replace
 
 import gymnasium
 import numpy as np
-import scipy.signal
 import torch
 from torch import nn
 
@@ -261,9 +260,16 @@ def reward_to_go(rewards, gamma: float) -> np.ndarray:
     r = np.asarray(rewards, dtype=np.float64)
     if r.shape[-1] == 0:
         return r.copy()
-    # The recursion run backwards in time, as the linear filter y[n] = x[n] + gamma * y[n - 1]
-    # (one C loop instead of T Python steps; the same two roundings per step as the loop).
-    return scipy.signal.lfilter([1.0], [1.0, -gamma], r[..., ::-1], axis=-1)[..., ::-1].copy()
+    # The recursion run backwards in time, one step for the whole batch at a time: a product and a
+    # sum, each rounded once (the bits of scipy.signal.lfilter([1], [1, -gamma]) on the reversed
+    # rewards, which tests/test_rl_reinforce.py checks; scipy.signal takes 3 s to import).
+    out = np.empty_like(r)
+    acc = np.zeros(r.shape[:-1])
+    g = float(gamma)
+    for t in range(r.shape[-1] - 1, -1, -1):
+        acc = r[..., t] + g * acc
+        out[..., t] = acc
+    return out
 
 
 def normalize_returns(returns) -> np.ndarray:
