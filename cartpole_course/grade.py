@@ -69,6 +69,8 @@ def kernel_setup(names=None) -> None:
     global _CHECKS
     import types
 
+    if names is not None and (isinstance(names, str) or not all(isinstance(n, str) for n in names)):
+        raise TypeError(f"names must be a list of checker names (str) or None, got {names!r}")
     os.environ["MPLBACKEND"] = "Agg"
     from . import checks
 
@@ -81,6 +83,10 @@ def checker_names(sources) -> list[str]:
     """The names ``checks.<name>`` that the check cells ``sources`` (strings) use, sorted."""
     import re
 
+    sources = list(sources)
+    bad = [type(src).__name__ for src in sources if not isinstance(src, str)]
+    if bad:
+        raise TypeError(f"sources must be the check cells' source strings, got {', '.join(sorted(set(bad)))}")
     return sorted({m for src in sources for m in re.findall(r"\bchecks\.([A-Za-z_]\w*)", src)})
 
 

@@ -209,3 +209,7 @@ def test_a_graded_kernel_loads_only_its_chapters_checkers():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split("\n")
     assert out[0] == "['eom']", out
     assert out[1] == "False"  # the eom checkers need no torch
+    with pytest.raises(TypeError, match="sources must be"):
+        grade.checker_names([b"checks.euler_step(f)"])
+    with pytest.raises(TypeError, match="names must be"):
+        grade.kernel_setup("euler_step")
