@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 MATHJAX := book/_static/mathjax/tex-chtml.js
 JB_FLAGS := -W -n --keep-going
 
-.PHONY: help venv book exercises reset-exercises handout grade chapter chromium test unit lab bench clean distclean
+.PHONY: help venv book book-html exercises reset-exercises handout grade chapter chromium test unit lab bench clean distclean
 
 help:
 	@echo "make book       build the HTML book into _build/html (executes every chapter)"
@@ -83,10 +83,15 @@ $(PKG_STAMP): $(PKG_PY) $(RESULTS_FILES)
 	mkdir -p _build
 	touch $@
 
+# `make book` is the HTML book and the exercises. The build does not read exercises/
+# (tests/test_student_work.py), so `make -j` runs the two side by side: the solutions
+# then fill the cores that the build's last chapters and Sphinx leave idle.
+book: book-html exercises
+
 # $(BOOK_OK) exists only after a build with no warning (tests/test_book.py checks it).
 # prebuild runs the chapters that are not cached yet, two at a time, into
 # jupyter-cache; the build then takes every chapter from the cache.
-book: $(STAMP) $(MATHJAX) exercises $(PKG_STAMP)
+book-html: $(STAMP) $(MATHJAX) $(PKG_STAMP)
 	rm -f $(BOOK_OK)
 	$(BIN)/python -m cartpole_course.prebuild .
 	$(BIN)/jupyter-book build . $(JB_FLAGS)
@@ -108,11 +113,11 @@ chromium: $(STAMP)
 unit: $(STAMP)
 	$(BIN)/python -m pytest tests -m "not book and not slow" -q
 
-# Chromium installs while the book builds; pytest then runs on 2 workers
+# Chromium installs and the solutions run while the book builds; pytest then runs on 2 workers
 # (pytest-xdist; the grading tests and the browser tests each keep to one).
 PYTEST_JOBS ?= 2
 test: $(STAMP)
-	$(MAKE) -j2 chromium book
+	$(MAKE) -j3 chromium book-html exercises
 	$(BIN)/python -m pytest tests -q -n $(PYTEST_JOBS) --dist loadgroup --durations=25
 
 # JupyterLab refuses to run as root unless told; a container often is root.
