@@ -117,7 +117,7 @@ unit: $(STAMP)
 # (pytest-xdist; the grading tests and the browser tests each keep to one).
 PYTEST_JOBS ?= 2
 test: $(STAMP)
-	$(MAKE) -j3 chromium book-html exercises
+	$(MAKE) -j3 chromium book
 	$(BIN)/python -m pytest tests -q -n $(PYTEST_JOBS) --dist loadgroup --durations=25
 
 # JupyterLab refuses to run as root unless told; a container often is root.
