@@ -184,11 +184,12 @@ _BOOK = Budget(seeds=2, episodes=6, test_episodes=5, extra=dict(eval_every=3, ev
 #: so the report's size is about 300 episodes of CartPole-v1 (350 for the width study, 200 on
 #: Acrobot-v1) x 10 seeds. These agents update after every step. benchmarks/bench_pg.py measures
 #: 425 (one-step actor-critic) and 358 (REINFORCE with baseline) environment steps per CPU second
-#: for 10 stacked seeds (3.3 and 2.7 x one seed at a time); a seed that learns plays 500-step
-#: episodes, so 300 episodes x 10 seeds is up to 1.5 M steps, about an hour per agent. We store
-#: 20 episodes of CartPole-v1 only (pg_acrobot and pg_width, which the issue also asks for, are
-#: not registered: Acrobot's untrained episodes alone last 500 steps each).
-_STORED = Budget(seeds=10, episodes=20, test_episodes=10,
+#: for 10 stacked seeds (3.3 and 2.7 x one seed at a time), and a stack runs only the seeds still
+#: training, so a seed stuck on one action (9-step episodes) costs almost nothing. pg_cartpole is
+#: stored at the report's 300 episodes (a probe at this size took 1237 s on one process).
+#: pg_acrobot and pg_width, which the issue also asks for, are not registered: Acrobot's untrained
+#: episodes alone last 500 steps each.
+_STORED = Budget(seeds=10, episodes=300, test_episodes=10,
                  extra=dict(eval_every=10, eval_episodes=3, variance_episodes=10))
 
 
