@@ -134,9 +134,15 @@ class MaskedAdam:
             raise ValueError("MaskedAdam needs parameters")
         self.lr, (self.beta1, self.beta2), self.eps = float(lr), betas, float(eps)
         S = self.params[0].shape[0]
+        if any(p.shape[0] != S for p in self.params):
+            raise ValueError(f"MaskedAdam: every parameter needs the seed axis first, of size {S}")
         self.t = np.zeros(S, dtype=np.int64)
-        self.m = [torch.zeros_like(p) for p in self.params]
-        self.v = [torch.zeros_like(p) for p in self.params]
+        # The moments of all parameters side by side, one row per seed: the update is a dozen
+        # operations on one (S, P) tensor, not a dozen per parameter (each torch call costs ~10 us).
+        sizes = [p[0].numel() for p in self.params]
+        self._offsets = np.r_[0, np.cumsum(sizes)].tolist()
+        self.m = torch.zeros(S, self._offsets[-1], dtype=self.params[0].dtype)
+        self.v = torch.zeros_like(self.m)
 
     def zero_grad(self) -> None:
         for p in self.params:
@@ -148,24 +154,28 @@ class MaskedAdam:
         mask = np.asarray(mask, dtype=bool)
         self.t[mask] += 1
         t = np.maximum(self.t, 1)
-        step_size = torch.from_numpy((self.lr / (1.0 - self.beta1 ** t)).astype(np.float32))
-        bc2_sqrt = torch.from_numpy(np.sqrt(1.0 - self.beta2 ** t).astype(np.float32))
+        step_size = torch.from_numpy((self.lr / (1.0 - self.beta1 ** t)).astype(np.float32))[:, None]
+        bc2_sqrt = torch.from_numpy(np.sqrt(1.0 - self.beta2 ** t).astype(np.float32))[:, None]
         # The seeds to update, as runs of consecutive seeds [a, b): Adam's operations act in place on each
-        # run's slices (views, no copies), so that each element rounds as in one seed's run, and the
+        # run's rows (views, no copies), so that each element rounds as in one seed's run, and the
         # cost is that of the seeds updated (a batch whose other seeds are done costs them nothing).
         edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
         runs = list(zip(edges[::2].tolist(), edges[1::2].tolist()))
+        if not runs:
+            return
+        S = self.m.shape[0]
+        g = torch.cat([(p.grad if p.grad is not None else torch.zeros_like(p)).reshape(S, -1) for p in self.params],
+                      dim=1)
         # separate multiplications and additions (no fused a + c * b): each rounds once, whatever the
         # tensor's size, so a seed's numbers do not depend on how many seeds are stacked
-        for p, m, v in zip(self.params, self.m, self.v):
-            shape = (-1,) + (1,) * (p.dim() - 1)
-            g = p.grad if p.grad is not None else torch.zeros_like(p)
-            for a, b in runs:
-                m_, v_, g_ = m[a:b], v[a:b], g[a:b]
-                m_.mul_(self.beta1).add_(g_ * (1.0 - self.beta1))
-                v_.mul_(self.beta2).add_((g_ * g_).mul_(1.0 - self.beta2))
-                denom = v_.sqrt().div_(bc2_sqrt[a:b].view(shape)).add_(self.eps)
-                p[a:b].sub_(m_.div(denom).mul_(step_size[a:b].view(shape)))
+        for a, b in runs:
+            m_, v_, g_ = self.m[a:b], self.v[a:b], g[a:b]
+            m_.mul_(self.beta1).add_(g_ * (1.0 - self.beta1))
+            v_.mul_(self.beta2).add_((g_ * g_).mul_(1.0 - self.beta2))
+            denom = v_.sqrt().div_(bc2_sqrt[a:b]).add_(self.eps)
+            update = m_.div(denom).mul_(step_size[a:b])
+            for p, lo, hi in zip(self.params, self._offsets, self._offsets[1:]):
+                p[a:b].sub_(update[:, lo:hi].view((b - a,) + p.shape[1:]))
 
 
 class GymEnvs:
