@@ -55,6 +55,26 @@ def test_report004_claims_cannot_test_beyond_the_stored_episodes():
     assert [c.agrees for c in claims[:3]] == [True, True, False]
 
 
+def test_report004_acrobot_and_width_claims_follow_the_stored_metrics():
+    entry = {"peak": 40.0, "peak_episode": 20, "mean_reaches_495": None}
+    cart = {"actor-critic": dict(entry), "REINFORCE with baseline": dict(entry)}
+    acro = {"actor-critic": {"peak": -90.0, "peak_episode": 140, "mean_reaches_-100": 130,
+                             "seeds_reaching_-100": [100, 130, None]},
+            "REINFORCE with baseline": {"peak": -400.0, "peak_episode": 150, "mean_reaches_-100": None,
+                                        "seeds_reaching_-100": [None, None, 120]}}
+    width = {"actor-critic, 10 units": {"peak": 150.0, "peak_episode": 290},
+             "actor-critic, 20 units": {"peak": 240.0, "peak_episode": 330}}
+    claims = ch.report004_claims(cart, episodes=300, n_seeds=3, acrobot={"metrics": acro, "episodes": 150},
+                                 width={"metrics": width, "episodes": 350})
+    assert [c.agrees for c in claims[3:6]] == [True, False, True]  # 130 <= 150; never by 119; both within 25 %
+    assert "1 of 3 seeds" in claims[4].ours and "episode 290" in claims[5].ours
+    short = ch.report004_claims(cart, episodes=300, n_seeds=3, acrobot={"metrics": acro, "episodes": 100})
+    assert short[4].agrees is None and "100 episodes" in short[4].note
+    width["actor-critic, 20 units"]["peak"] = 120.0
+    assert ch.report004_claims(cart, episodes=300, n_seeds=3, width={"metrics": width, "episodes": 350})[5].agrees \
+        is False
+
+
 def test_ablation_rows_compare_with_the_full_configuration():
     full = _runs(300, True, [100, 101, 102, 103, 104])
     worse = _runs(300, True, [10, 11, 12, 13, 14])

@@ -180,15 +180,19 @@ def variance_ratio_ci(log_ratios, n_boot=10_000, seed=0) -> dict:
     return {"ratio": float(np.exp(x.mean())), "low": float(np.exp(lo)), "high": float(np.exp(hi)), "n": int(x.size)}
 
 
-def report004_claims(cart: dict, episodes: int, n_seeds: int, variance: dict | None = None) -> list:
-    """Report 004's numbers beside ``pg_cartpole``'s stored metrics (``summary["metrics"]``).
+def report004_claims(cart: dict, episodes: int, n_seeds: int, variance: dict | None = None,
+                     acrobot: dict | None = None, width: dict | None = None) -> list:
+    """Report 004's numbers beside the stored metrics of ``pg_cartpole``, ``pg_acrobot`` and ``pg_width``.
 
-    ``episodes`` is the number of training episodes stored: a claim read at a
-    later episode cannot be tested (``agrees`` None). The Acrobot and width
-    claims are listed as not tested (those studies were not run).
+    ``cart`` is ``pg_cartpole``'s ``summary["metrics"]`` and ``episodes`` its
+    training episodes: a claim read at a later episode cannot be tested
+    (``agrees`` None). ``acrobot`` and ``width`` are ``{"metrics": ...,
+    "episodes": int}`` of those studies, or None (their claims are then listed
+    as not tested). Every curve is the running average over seeds
+    (:func:`cartpole_course.experiments.policy_gradient.summarise_curve`).
     """
     ac, rb = cart["actor-critic"], cart["REINFORCE with baseline"]
-    short = f"not testable: the stored runs have {episodes} episodes (the issue asks for 500)"
+    short = f"not testable: the stored runs have {episodes} episodes"
     c = []
 
     def at(entry, ep):
@@ -196,6 +200,12 @@ def report004_claims(cart: dict, episodes: int, n_seeds: int, variance: dict | N
 
     def reach(entry, thr):
         return entry.get(f"mean_reaches_{thr:g}")
+
+    def seeds_reaching(entry, thr):
+        per_seed = entry.get(f"seeds_reaching_{thr:g}")
+        if not per_seed:
+            return ""
+        return f"; {sum(r is not None for r in per_seed)} of {len(per_seed)} seeds reach it"
 
     v = at(ac, 150)
     c.append(Claim("004", "CartPole, actor-critic: ≈ 475 by episode 150", "475",
@@ -209,13 +219,39 @@ def report004_claims(cart: dict, episodes: int, n_seeds: int, variance: dict | N
                            r <= lim, f"agrees if by episode {lim}"))
         else:
             c.append(Claim("004", f"CartPole, {name}: 500 by episode {theirs}", theirs,
-                           f"peak {entry['peak']:.0f} in {episodes} episodes",
+                           f"peak {entry['peak']:.0f} in {episodes} episodes" + seeds_reaching(entry, 495),
                            False if episodes >= lim else None,
                            f"never reaches 495 by episode {lim}" if episodes >= lim else short))
-    not_run = "not tested: Acrobot-v1 and the width study need CPU hours this machine did not have"
-    c.append(Claim("004", "Acrobot, actor-critic: -100 within ≈ 120 episodes", "≈ 120", "not run", None, not_run))
-    c.append(Claim("004", "Acrobot, REINFORCE with baseline: -100 within ≈ 95", "≈ 95", "not run", None, not_run))
-    c.append(Claim("004", "width 10: peak near 140; width 20: near 250", "140 / 250", "not run", None, not_run))
+    not_run = "not tested: the study is not stored"
+    for name, theirs in (("actor-critic", 120), ("REINFORCE with baseline", 95)):
+        claim = f"Acrobot, {name}: -100 within ≈ {theirs} episodes"
+        lim = round(1.25 * theirs)
+        if acrobot is None:
+            c.append(Claim("004", claim, f"≈ {theirs}", "not run", None, not_run))
+            continue
+        entry, n_ep = acrobot["metrics"][name], acrobot["episodes"]
+        r = reach(entry, -100)
+        if r is not None:
+            c.append(Claim("004", claim, f"≈ {theirs}", f"reaches -100 at episode {r}", r <= lim,
+                           f"agrees if by episode {lim}"))
+        else:
+            c.append(Claim("004", claim, f"≈ {theirs}",
+                           f"peak {entry['peak']:.0f} (episode {entry['peak_episode']}) in {n_ep} episodes"
+                           + seeds_reaching(entry, -100),
+                           False if n_ep >= lim else None,
+                           f"never reaches -100 by episode {lim}" if n_ep >= lim else
+                           f"not testable: the stored runs have {n_ep} episodes"))
+    claim = "width 10: peak ≈ 140 (near episode 300); width 20: peak ≈ 250 within 350 episodes"
+    if width is None:
+        c.append(Claim("004", claim, "140 / 250", "not run", None, not_run))
+    else:
+        m = width["metrics"]
+        narrow, wide = m["actor-critic, 10 units"], m["actor-critic, 20 units"]
+        ok = bool(abs(narrow["peak"] - 140) <= 0.25 * 140 and abs(wide["peak"] - 250) <= 0.25 * 250)
+        c.append(Claim("004", claim, "140 / 250",
+                       f"{narrow['peak']:.0f} (episode {narrow['peak_episode']}) / "
+                       f"{wide['peak']:.0f} (episode {wide['peak_episode']}) in {width['episodes']} episodes",
+                       ok, "agrees if both peaks are within 25 % of the report's"))
     if variance is not None:
         c.append(Claim("S&B 13.4", "a learned baseline lowers the variance of the policy gradient", "lower",
                        f"variance × {variance['ratio']:.2f} (95 % CI {variance['low']:.2f}-{variance['high']:.2f}, "

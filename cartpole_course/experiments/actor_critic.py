@@ -10,15 +10,15 @@
     names) and ``stabilised`` (every fix on).
 ``ac_ablation``
     The stabilised run and the stabilised run with one fix removed at a time
-    (7 configurations, 3 seeds each, smaller than ``ac_blog``). The six that
-    share the task are trained in one batch
+    (7 configurations, 5 seeds each, at the blog's size as ``ac_blog``). The
+    six that share the task are trained in one batch
     (:func:`cartpole_course.rl.actor_critic_batched.train_configs`).
 
 ``ac_sensitivity``
     The choices the blog leaves open, the force F and the start distribution
     (:data:`SENSITIVITY`): the stabilised run with one of them changed, each
-    trained and tested on its own task (5 configurations, 5 seeds each, the
-    size of ``ac_blog``). It holds its own full configuration, "F=10, start ±0.05".
+    trained and tested on its own task (5 configurations, 5 seeds each, 60
+    epochs of 16 rollouts to depth 300: ``_STORED``). It holds its own full configuration, "F=10, start ±0.05".
 
 Every study stores, per configuration, the per-epoch curves of each seed
 (:data:`cartpole_course.rl.actor_critic.EPOCH_FIELDS`), the final networks,
@@ -59,9 +59,8 @@ SENSITIVITY = {
         reset_bounds=((-0.05, -0.05, -np.pi, -0.05), (0.05, 0.05, np.pi, 0.05))),
 }
 ALL_CONFIGS = {**BLOG_CONFIGS, **ABLATION, **SENSITIVITY}
-#: The ablation and the sensitivity check are smaller still than ac_blog (the machine's CPU ran out):
-#: each holds its own full configuration ("stabilised", "F=10, start ±0.05") at its own size.
-_SMALL = dict(seeds=3, episodes=30, rollouts=8)
+#: The sensitivity check is smaller than ac_blog (the issue asks for a small check there); it holds
+#: its own full configuration ("F=10, start ±0.05") at its own size.
 
 #: Per-episode arrays of :func:`test_policies`, shape (P, E) each.
 TEST_FIELDS = ("returns", "lengths", "survived", "balanced", "upright_fraction", "mean_abs_x")
@@ -191,15 +190,16 @@ def _verify(stored, epochs=2) -> list:
     return checks
 
 
-#: The size of ac_sensitivity (and, with _SMALL, of ac_ablation): 60 epochs x 16 rollouts to depth 300,
+#: The size of ac_sensitivity: 60 epochs x 16 rollouts to depth 300,
 #: about 1/180 of the blog's steps. They were sized when the trainer was thought to need ~2.5 CPU hours
 #: per configuration at the blog's size; batched, a configuration of 5 seeds takes about 29 minutes (_BLOG_SIZE).
 _STORED = Budget(seeds=5, episodes=60, max_episode_steps=300, test_episodes=20, test_steps=300,
                  extra=dict(rollouts=16))
 
 
-#: ac_blog at the blog's size. Stored at 6f84493: the two batches (vanilla + vanilla with Adam; stabilised)
-#: trained side by side in 1910 s and 1728 s, about 311 M environment steps each.
+#: ac_blog and ac_ablation at the blog's size. ac_blog, stored at 6f84493: the two batches (vanilla +
+#: vanilla with Adam; stabilised) trained side by side in 1910 s and 1728 s, about 311 M environment
+#: steps each (a batch of two configurations made 1.8 x the steps per second of one).
 _BLOG_SIZE = Budget(seeds=5, episodes=500, max_episode_steps=1000, test_episodes=20, test_steps=1000,
                     extra=dict(rollouts=128))
 
@@ -217,7 +217,7 @@ def run_blog(budget: Budget, out) -> dict:
 
 @study("ac_ablation", book=Budget(seeds=2, episodes=15, max_episode_steps=200, test_episodes=10, test_steps=200,
                                   extra=dict(rollouts=16)),
-       full=_STORED.replace(**_SMALL),
+       full=_BLOG_SIZE,
        chapter="ch-actor-critic", verify=_verify)
 def run_ablation(budget: Budget, out) -> dict:
     """The stabilised actor-critic with one fix removed at a time, full size, S seeds each."""
