@@ -95,3 +95,27 @@ def test_plot_bands_draws_mean_and_band():
     line = ch.plot_bands(ax, np.array([[1.0, 10.0], [3.0, 30.0]]), log=True)
     assert np.allclose(line.get_ydata(), [np.sqrt(3.0), np.sqrt(300.0)])
     plt.close(fig)
+
+
+def test_stuck_from_is_where_the_curve_stays_below():
+    assert ch.stuck_from([20, 25, 9, 9, 9], 12) == 3
+    assert ch.stuck_from([20, 9, 30, 9], 12) == 4
+    assert ch.stuck_from([9, 9], 12) == 1
+    assert ch.stuck_from([9, 20], 12) is None
+
+
+def test_action_concentration_tells_a_collapsed_policy_from_a_uniform_one():
+    import torch
+
+    from cartpole_course.rl import MLPPolicy
+
+    uniform = MLPPolicy(4, 2, (4,), generator=torch.Generator().manual_seed(0))
+    collapsed = MLPPolicy(4, 2, (4,), generator=torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        for net in (uniform, collapsed):
+            for w in list(net.weights) + list(net.biases):
+                w.zero_()
+        collapsed.biases[-1].copy_(torch.tensor([0.0, 20.0]))
+    out = ch.action_concentration([uniform, collapsed], "CartPole-v1", n_episodes=2)
+    assert out["max_prob"][0] == pytest.approx(0.5) and out["max_prob"][1] == pytest.approx(1.0)
+    assert out["action"][1] == 1

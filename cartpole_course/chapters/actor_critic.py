@@ -12,8 +12,8 @@ import numpy as np
 from ..rl.stats import bootstrap_diff_ci, mean_std
 from .claims import Claim
 
-__all__ = ["BLOG_PANELS", "CHOICES", "R_MAX", "ablation_rows", "blog_claims", "discounted_bound", "plot_bands",
-           "report004_claims", "variance_ratio_ci"]
+__all__ = ["BLOG_PANELS", "CHOICES", "R_MAX", "ablation_rows", "action_concentration", "blog_claims",
+           "discounted_bound", "plot_bands", "report004_claims", "stuck_from", "variance_ratio_ci"]
 
 #: The largest reward of one step of the blog's task: 4.8²/100 + 2.
 R_MAX = 4.8 ** 2 / 100 + 2.0
@@ -258,3 +258,40 @@ def report004_claims(cart: dict, episodes: int, n_seeds: int, variance: dict | N
                        f"{variance['n']} checkpoints)", bool(variance["high"] < 1.0),
                        "agrees if the whole CI of the ratio is below 1"))
     return c
+
+
+def action_concentration(policies, env_id: str, n_episodes: int = 5) -> dict:
+    """How close each policy is to always choosing one action, on the states it visits.
+
+    Plays ``n_episodes`` test episodes of ``env_id`` per policy with the one
+    evaluator (sampled actions) and returns per-policy arrays: ``max_prob``,
+    the mean over visited states of max_a π(a|s) (1 for a policy that has
+    collapsed onto one action, 1/n_actions for a uniform one), and
+    ``action``, the action that is most often the most probable.
+    """
+    import torch
+
+    from ..rl import TEST_SEED, evaluate_policies
+
+    policies = list(policies)
+    run = evaluate_policies(policies, n_episodes, TEST_SEED, env_id=env_id, record_states=True)
+    max_prob, action = np.zeros(len(policies)), np.zeros(len(policies), dtype=np.int64)
+    for i, policy in enumerate(policies):
+        states = run.states[i].reshape(-1, run.states.shape[-1])
+        states = states[~np.isnan(states).any(axis=1)]
+        with torch.no_grad():
+            probs = policy.probabilities(torch.as_tensor(states, dtype=torch.float32)).numpy()
+        max_prob[i] = probs.max(axis=1).mean()
+        action[i] = np.bincount(probs.argmax(axis=1), minlength=probs.shape[1]).argmax()
+    return {"max_prob": max_prob, "action": action}
+
+
+def stuck_from(curve, level: float):
+    """First episode (1-based) from which ``curve`` stays below ``level`` to the end, or None.
+
+    None if the curve ends at or above ``level``; 1 if it is below it throughout.
+    """
+    above = np.flatnonzero(np.asarray(curve, dtype=np.float64) >= level)
+    if above.size and above[-1] == len(curve) - 1:
+        return None
+    return int(above[-1]) + 2 if above.size else 1
