@@ -9,13 +9,15 @@
     (:func:`cartpole_course.rl.train_batched`, its default configuration), all
     on the same seeds, 300 episodes each (``_STORED``).
 
-``pg_acrobot``
-    Gymnasium's ``Acrobot-v1``: one-step actor-critic (lr 0.001) and REINFORCE
-    with a learned baseline (lr 0.01), 150 episodes each (``_ACROBOT``).
-
 ``pg_width``
     Report 004's width study: the one-step actor-critic on ``CartPole-v1``
     with 10 and with 20 units in each hidden layer, 350 episodes (``_WIDTH``).
+
+``SPECS`` also holds report 004's Acrobot agents (``pg_acrobot``); they are
+not a registered study yet. An untrained Acrobot-v1 episode lasts all 500
+steps, so 10 seeds x 150 episodes (the report's claims fall at 95 and 120)
+are up to 750,000 steps per agent: at the 340 steps per CPU second the
+actor-critic made in a first attempt, about 40 CPU minutes per agent.
 
 Every configuration trains S seeds (report 004 averages 5 runs; we use 10),
 tests each seed's policy during training and at the end with the one
@@ -185,18 +187,14 @@ def _verify(stored, episodes=15) -> list:
 
 _BOOK = Budget(seeds=2, episodes=6, test_episodes=5, extra=dict(eval_every=3, eval_episodes=2, variance_episodes=5))
 #: What we store. Report 004's claims are read at 95-350 episodes (its runs are 400-500 episodes),
-#: so the report's size is about 300 episodes of CartPole-v1, 350 for the width study and 150 on
-#: Acrobot-v1 (its claims fall at 95 and 120), x 10 seeds. These agents update after every step.
-#: benchmarks/bench_pg.py measures about 450 (one-step actor-critic) and 350 (REINFORCE with
-#: baseline) environment steps per CPU second for 10 stacked seeds (3.3 and 2.7 x one seed at a
-#: time), and a stack runs only the seeds still training, so a seed stuck on one action (9-step
-#: episodes) costs almost nothing. A probe of pg_cartpole at this size took 1237 s on one process.
+#: so the report's size is about 300 episodes of CartPole-v1 and 350 for the width study, x 10
+#: seeds. These agents update after every step. benchmarks/bench_pg.py measures about 450
+#: (one-step actor-critic) and 350 (REINFORCE with baseline) environment steps per CPU second for
+#: 10 stacked seeds (2.4-3.3 x one seed at a time), and a stack runs only the seeds still training,
+#: so a seed stuck on one action (9-step episodes) costs almost nothing: pg_cartpole at this size
+#: took 1246 s on one process.
 _STORED = Budget(seeds=10, episodes=300, test_episodes=10,
                  extra=dict(eval_every=10, eval_episodes=3, variance_episodes=10))
-#: Acrobot-v1: an untrained episode lasts all 500 steps, so 150 episodes x 10 seeds is up to 750,000
-#: steps per agent (about 40 CPU minutes); tests every 25 episodes, no variance measurement.
-_ACROBOT = Budget(seeds=10, episodes=150, test_episodes=10,
-                  extra=dict(eval_every=25, eval_episodes=3, variance_episodes=0))
 _WIDTH = Budget(seeds=10, episodes=350, test_episodes=10,
                 extra=dict(eval_every=25, eval_episodes=3, variance_episodes=0))
 
@@ -206,13 +204,6 @@ _WIDTH = Budget(seeds=10, episodes=350, test_episodes=10,
 def run_cartpole(budget: Budget, out) -> dict:
     """Report 004 on CartPole-v1: one-step actor-critic, REINFORCE with and without baseline, RL chapter's REINFORCE."""
     return _run("pg_cartpole", budget, out)
-
-
-@study("pg_acrobot", book=_BOOK.replace(episodes=2, eval_every=0, variance_episodes=0),
-       full=_ACROBOT, chapter="ch-actor-critic", verify=lambda stored: _verify(stored, episodes=1))
-def run_acrobot(budget: Budget, out) -> dict:
-    """Report 004 on Acrobot-v1: one-step actor-critic and REINFORCE with a learned baseline."""
-    return _run("pg_acrobot", budget, out)
 
 
 @study("pg_width", book=_BOOK.replace(variance_episodes=0),
