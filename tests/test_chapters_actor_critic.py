@@ -53,6 +53,9 @@ def test_report004_claims_cannot_test_beyond_the_stored_episodes():
             "REINFORCE with baseline": {**entry, "mean_at_150": 300.0}}
     claims = ch.report004_claims(long, episodes=500, n_seeds=10)
     assert [c.agrees for c in claims[:3]] == [True, True, False]
+    # 300 episodes: past the report's 280, so a run that never gets there disagrees
+    claims = ch.report004_claims(cart, episodes=300, n_seeds=10)
+    assert [c.agrees for c in claims[1:3]] == [False, False] and "in 300 episodes" in claims[1].note
 
 
 def test_report004_acrobot_and_width_claims_follow_the_stored_metrics():

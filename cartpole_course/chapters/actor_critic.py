@@ -212,7 +212,9 @@ def report004_claims(cart: dict, episodes: int, n_seeds: int, variance: dict | N
                    f"{v:.0f} (mean of {n_seeds} seeds)" if v is not None else f"peak {ac['peak']:.0f} in {episodes}",
                    bool(v >= 0.9 * 475) if v is not None else None,
                    "agrees if within 10 % of 475 or above" if v is not None else short))
-    for name, entry, theirs, lim in (("actor-critic", ac, "260-280", 320), ("REINFORCE with baseline", rb, "150", 180)):
+    # (agent, its metrics, the report's episodes, the last of them, the latest episode that still agrees)
+    for name, entry, theirs, last, lim in (("actor-critic", ac, "260-280", 280, 320),
+                                           ("REINFORCE with baseline", rb, "150", 150, 180)):
         r = reach(entry, 495)
         if r is not None:
             c.append(Claim("004", f"CartPole, {name}: 500 by episode {theirs}", theirs, f"reaches 495 at episode {r}",
@@ -220,8 +222,8 @@ def report004_claims(cart: dict, episodes: int, n_seeds: int, variance: dict | N
         else:
             c.append(Claim("004", f"CartPole, {name}: 500 by episode {theirs}", theirs,
                            f"peak {entry['peak']:.0f} in {episodes} episodes" + seeds_reaching(entry, 495),
-                           False if episodes >= lim else None,
-                           f"never reaches 495 by episode {lim}" if episodes >= lim else short))
+                           False if episodes >= last else None,
+                           f"never reaches 495 in {episodes} episodes" if episodes >= last else short))
     not_run = "not tested: the study is not stored"
     for name, theirs in (("actor-critic", 120), ("REINFORCE with baseline", 95)):
         claim = f"Acrobot, {name}: -100 within ≈ {theirs} episodes"
