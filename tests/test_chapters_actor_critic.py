@@ -105,6 +105,10 @@ def test_stuck_from_is_where_the_curve_stays_below():
     assert ch.stuck_from([20, 9, 30, 9], 12) == 4
     assert ch.stuck_from([9, 9], 12) == 1
     assert ch.stuck_from([9, 20], 12) is None
+    with pytest.raises(ValueError, match="curve"):
+        ch.stuck_from([[9, 9]], 12)
+    with pytest.raises(ValueError, match="level"):
+        ch.stuck_from([9, 9], float("nan"))
 
 
 def test_action_concentration_tells_a_collapsed_policy_from_a_uniform_one():
@@ -122,3 +126,7 @@ def test_action_concentration_tells_a_collapsed_policy_from_a_uniform_one():
     out = ch.action_concentration([uniform, collapsed], "CartPole-v1", n_episodes=2)
     assert out["max_prob"][0] == pytest.approx(0.5) and out["max_prob"][1] == pytest.approx(1.0)
     assert out["action"][1] == 1
+    with pytest.raises(ValueError, match="n_episodes"):
+        ch.action_concentration([uniform], "CartPole-v1", n_episodes=0)
+    with pytest.raises(ValueError, match="policies"):
+        ch.action_concentration([], "CartPole-v1")

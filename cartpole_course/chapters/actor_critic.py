@@ -276,7 +276,11 @@ def action_concentration(policies, env_id: str, n_episodes: int = 5) -> dict:
     from ..rl import TEST_SEED, evaluate_policies
 
     policies = list(policies)
-    run = evaluate_policies(policies, n_episodes, TEST_SEED, env_id=env_id, record_states=True)
+    if not policies:
+        raise ValueError("action_concentration: policies is empty")
+    if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
+        raise ValueError(f"action_concentration: n_episodes must be an integer >= 1, got {n_episodes!r}")
+    run = evaluate_policies(policies, int(n_episodes), TEST_SEED, env_id=env_id, record_states=True)
     max_prob, action = np.zeros(len(policies)), np.zeros(len(policies), dtype=np.int64)
     for i, policy in enumerate(policies):
         states = run.states[i].reshape(-1, run.states.shape[-1])
@@ -293,7 +297,12 @@ def stuck_from(curve, level: float):
 
     None if the curve ends at or above ``level``; 1 if it is below it throughout.
     """
-    above = np.flatnonzero(np.asarray(curve, dtype=np.float64) >= level)
+    curve = np.asarray(curve, dtype=np.float64)
+    if curve.ndim != 1 or curve.size == 0:
+        raise ValueError(f"stuck_from: curve must be a non-empty 1-D sequence, got shape {curve.shape}")
+    if not np.isfinite(level):
+        raise ValueError(f"stuck_from: level must be a finite number, got {level!r}")
+    above = np.flatnonzero(curve >= level)
     if above.size and above[-1] == len(curve) - 1:
         return None
     return int(above[-1]) + 2 if above.size else 1
