@@ -13,11 +13,9 @@
     Report 004's width study: the one-step actor-critic on ``CartPole-v1``
     with 10 and with 20 units in each hidden layer, 350 episodes (``_WIDTH``).
 
-``SPECS`` also holds report 004's Acrobot agents (``pg_acrobot``); they are
-not a registered study yet. An untrained Acrobot-v1 episode lasts all 500
-steps, so 10 seeds x 150 episodes (the report's claims fall at 95 and 120)
-are up to 750,000 steps per agent: at the 340 steps per CPU second the
-actor-critic made in a first attempt, about 40 CPU minutes per agent.
+``pg_acrobot``
+    Gymnasium's ``Acrobot-v1``: one-step actor-critic (lr 0.001) and REINFORCE
+    with a learned baseline (lr 0.01), 150 episodes each (``_ACROBOT``).
 
 Every configuration trains S seeds (report 004 averages 5 runs; we use 10),
 tests each seed's policy during training and at the end with the one
@@ -123,12 +121,21 @@ def _variance(res, cfg, n_episodes) -> dict:
     return {"variance_plain": plain, "variance_baseline": base}
 
 
-def _run(study_name, budget, out) -> dict:
+def _run(study_name, budget, out, n_jobs: int = 2) -> dict:
+    """Train every configuration of the study (side by side on ``n_jobs`` processes), test and summarise each.
+
+    Each configuration is seeded on its own, so the results do not depend on ``n_jobs``.
+    """
+    import joblib
+
     seeds = list(range(budget.seeds))
     arrays, networks, metrics, configs = {}, {}, {}, {}
-    for i, (name, (agent, fields)) in enumerate(SPECS[study_name].items()):
-        cfg = pg_config(agent, fields, budget)
-        res = _train(agent, cfg, seeds)
+    specs = list(SPECS[study_name].items())
+    cfgs = [pg_config(agent, fields, budget) for _, (agent, fields) in specs]
+    n_jobs = max(1, min(n_jobs, len(specs)))
+    trained = joblib.Parallel(n_jobs=n_jobs)(
+        joblib.delayed(_train)(agent, cfg, seeds) for (_, (agent, _)), cfg in zip(specs, cfgs))
+    for i, ((name, (agent, fields)), cfg, res) in enumerate(zip(specs, cfgs, trained)):
         env_id = getattr(cfg, "env_id", "CartPole-v1")
         key = f"c{i}"
         arrays[f"{key}__returns"] = res.episode_returns.astype(np.float32)
@@ -195,6 +202,11 @@ _BOOK = Budget(seeds=2, episodes=6, test_episodes=5, extra=dict(eval_every=3, ev
 #: took 1246 s on one process.
 _STORED = Budget(seeds=10, episodes=300, test_episodes=10,
                  extra=dict(eval_every=10, eval_episodes=3, variance_episodes=10))
+#: Acrobot-v1: an untrained episode lasts all 500 steps, so 150 episodes x 10 seeds is up to 750,000
+#: steps per agent (about 40 CPU minutes at ~330 steps per CPU second); tests every 25 episodes,
+#: no variance measurement.
+_ACROBOT = Budget(seeds=10, episodes=150, test_episodes=10,
+                  extra=dict(eval_every=25, eval_episodes=3, variance_episodes=0))
 _WIDTH = Budget(seeds=10, episodes=350, test_episodes=10,
                 extra=dict(eval_every=25, eval_episodes=3, variance_episodes=0))
 
@@ -204,6 +216,13 @@ _WIDTH = Budget(seeds=10, episodes=350, test_episodes=10,
 def run_cartpole(budget: Budget, out) -> dict:
     """Report 004 on CartPole-v1: one-step actor-critic, REINFORCE with and without baseline, RL chapter's REINFORCE."""
     return _run("pg_cartpole", budget, out)
+
+
+@study("pg_acrobot", book=_BOOK.replace(episodes=2, eval_every=0, variance_episodes=0),
+       full=_ACROBOT, chapter="ch-actor-critic", verify=lambda stored: _verify(stored, episodes=1))
+def run_acrobot(budget: Budget, out) -> dict:
+    """Report 004 on Acrobot-v1: one-step actor-critic and REINFORCE with a learned baseline."""
+    return _run("pg_acrobot", budget, out)
 
 
 @study("pg_width", book=_BOOK.replace(variance_episodes=0),
