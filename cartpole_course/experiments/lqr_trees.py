@@ -19,6 +19,12 @@ verification and reachability.
   robot with an unlimited continuous force: steps to within 0.01 of the origin on the report's grid
   (theta in [-pi/2, pi/2]; theta_dot in [-100, 100] read as deg/s and as rad/s) for the origin's LQR
   alone, the nearest control point's gain, and the variant with a discrete design and with the affine term.
+
+``python -m cartpole_course.experiments energy_reach --full`` writes ``results/energy_reach/energy.npz``:
+the range of the pole's energy that any force sequence within 1 N reaches from each state of the basin
+grid within 450 steps (the 10 s test less its last second) and 1450 steps
+(:func:`cartpole_course.lqr_trees_energy.energy_reach`), by dynamic programs on grids of 100 to 1600
+points a side, and which starts that rules out.
 """
 
 from __future__ import annotations
@@ -28,7 +34,7 @@ import time
 
 import numpy as np
 
-from ..basins import basin_of_attraction
+from ..basins import DEFAULT_TOL, basin_of_attraction
 from ..energy import energy_shaping_policy
 from ..lqr import finite_horizon_lqr, upright_discrete_system
 from ..lqr_trees_variant import NearestPointPolicy, control_points, convergence_step, point_gains
@@ -271,3 +277,58 @@ def run(budget: Budget, out) -> dict:
               "verify_samples": budget["verify_samples"], "reach_grid": budget["reach_grid"],
               "variant_grid": nv, "variant": VARIANT, "mpc_window": MPC_WINDOW if budget["mpc"] else None}
     return {"config": config, "seeds": [seed], "metrics": metrics}
+
+
+# ------------------------------------------------------------------ energy_reach
+def _energy_rungs(stored_or_budget) -> list:
+    """The dynamic programs of the study: (grid size, steps, omega_max, key)."""
+    return [(int(n), int(steps), float(om), f"{n}_{steps}_{om:g}") for n, steps, om in stored_or_budget["rungs"]]
+
+
+def _energy_run(n, steps, omega_max):
+    from ..lqr_trees_energy import energy_reach
+
+    return energy_reach(PARAMS, FORCE_LIMIT, steps, n_theta=n, n_theta_dot=n, omega_max=omega_max)
+
+
+def _on_grid(result, n_grid):
+    th, om = grid(n_grid)
+    T, O = np.meshgrid(th, om, indexing="ij")
+    upper, lower = result.bounds(T, O)
+    return upper, lower, result.out_of_reach(T, O)
+
+
+def _verify_energy(stored):
+    n, steps, om, key = _energy_rungs(stored.budget)[0]
+    upper, lower, _ = _on_grid(_energy_run(n, steps, om), stored.summary["config"]["grid"])
+    a = stored.arrays("energy")
+    return [Check(f"energy DP {n} x {n}, {steps} steps: upper bound on the grid", a[f"upper_{key}"], upper),
+            Check(f"energy DP {n} x {n}, {steps} steps: lower bound on the grid", a[f"lower_{key}"], lower)]
+
+
+@study("energy_reach", chapter="ch-lqr-trees", verify=_verify_energy,
+       book=Budget(seeds=1, extra={"grid": 31, "rungs": [[60, 50, 14.0], [100, 50, 14.0]]}),
+       full=Budget(seeds=1, extra={"grid": 101, "rungs": [[100, 450, 14.0], [200, 450, 14.0], [400, 450, 14.0],
+                                                          [800, 450, 14.0], [1600, 450, 14.0], [400, 450, 18.0],
+                                                          [400, 1450, 14.0]]}))
+def run_energy(budget: Budget, out) -> dict:
+    """The pole's energy range reachable under |F| <= 1 N (blog's robot) within 9 s and 29 s, by dynamic
+    programming on grids of several sizes, and on the basin grid which starts it rules out."""
+    n_grid = budget["grid"]
+    arrays, metrics = {}, {"out_of_reach": {}, "seconds": {}, "hanging_upper": {}}
+    for n, steps, om, key in _energy_rungs(budget):
+        t0 = time.perf_counter()
+        res = _energy_run(n, steps, om)
+        metrics["seconds"][key] = round(time.perf_counter() - t0, 1)
+        upper, lower, out_ = _on_grid(res, n_grid)
+        arrays[f"upper_{key}"], arrays[f"lower_{key}"], arrays[f"out_{key}"] = upper, lower, out_
+        metrics["out_of_reach"][key] = float(out_.mean())
+        metrics["hanging_upper"][key] = float(res.bounds(math.pi, 0.0)[0])
+    np.savez_compressed(out / "energy.npz", **arrays)
+    from ..lqr_trees_energy import tolerance_energies
+
+    w_lo, w_hi = tolerance_energies(PARAMS)
+    metrics["tolerance_energies"] = [w_lo, w_hi]
+    config = {"grid": n_grid, "rungs": [list(r[:3]) for r in _energy_rungs(budget)], "force_limit": FORCE_LIMIT,
+              "params": "CartPoleParams.blog()", "tolerances": list(DEFAULT_TOL)}
+    return {"config": config, "seeds": [], "metrics": metrics}
