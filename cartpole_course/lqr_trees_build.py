@@ -336,12 +336,47 @@ def _add_backbone(tree, pairs, planner, starts, horizon, iterations, plan_limit,
 
 
 # ------------------------------------------------------------ the build
+def _exclude_starts(tree: LQRTree, starts, margin: float) -> int:
+    """Shrink every entry funnel that contains one of ``starts`` to ``margin`` times its cost-to-go there.
+
+    The tree's policy follows only the funnel it selects for a start, so a failure tests that one; but
+    once it shrinks, the start falls into the next containing funnel, often of a neighbouring node on
+    the same kind of swing. Excluding a failing start from all of them at once makes the passes converge.
+    Returns how many levels changed.
+    """
+    if len(starts) == 0:
+        return 0
+    idx = tree.entry_nodes()
+    V = quadratic_forms(np.asarray(starts, dtype=np.float64), tree.x[idx], tree.S[idx])
+    inside = V <= tree.rho[idx]
+    new = tree.rho.copy()
+    for col in np.flatnonzero(inside.any(axis=0)):
+        new[idx[col]] = min(new[idx[col]], margin * V[inside[:, col], col].min())
+    changed = int(np.sum(new < tree.rho))
+    tree.rho = new
+    return changed
+
+
+def _draw_inside(tree: LQRTree, region, n: int, rng) -> np.ndarray:
+    """``n`` states drawn uniformly from ``region`` and kept if inside some funnel (rejection sampling)."""
+    kept, total = [], 0
+    for _ in range(1000):
+        draws = rng.uniform(region[0], region[1], size=(2 * n, 4))
+        inside = draws[tree.contains(draws)]
+        kept.append(inside)
+        total += len(inside)
+        if total >= n:
+            return np.concatenate(kept)[:n]
+    raise RuntimeError(f"the funnels hold too little of the region to draw {n} states inside them")
+
+
 def build_tree(params: CartPoleParams, force_limit, region, seed, *, Q=(1.0, 1.0, 10.0, 1.0), R=10.0,
                n_consecutive: int = 100, batch_size: int = 100, max_rounds: int = 200, max_branches: int = 100,
                branches_per_round: int = 4, horizon: int = 1250, plan_force_fraction: float = 0.85,
                k_energy: float = 0.5, rho_init=None, entry_stride: int = 5, check_every: int = 5,
                goal_samples: int = 800, deep: float = 0.25, mirror: bool = True,
                backbone=(), backbone_horizon: int = 750, backbone_iterations: int = 60,
+               final_batch: int = 1000, final_rounds: int = 0, final_margin: float = 0.99,
                progress=None) -> LQRTree:
     r"""Grow an LQR-tree for ``params`` under ``|F| <= force_limit`` that covers ``region``.
 
@@ -393,6 +428,15 @@ def build_tree(params: CartPoleParams, force_limit, region, seed, *, Q=(1.0, 1.0
         on the cart-pole, see the chapter).
     backbone_horizon, backbone_iterations : int
         Their horizon (steps) and iLQR iterations.
+    final_batch, final_rounds : int
+        After the rounds, up to ``final_rounds`` passes of falsification alone:
+        ``final_batch`` states drawn from the region *inside* the funnels, run
+        through the tree, and every failure shrinks the funnels as in the
+        rounds, and also every funnel that contains its start. The passes stop at the first one without a failure. Default: no
+        such pass. Each failure lowers the levels to ``final_margin`` times the
+        failing cost-to-go (the rounds use 0.99). (The stopping rule passes a tree whose funnels still fail from
+        a few per cent of their states: 100 consecutive successes are likely even
+        then. These passes test the funnels with many more states.)
     progress : callable, optional
         Called as ``progress(round, tree, stats)`` after each round.
 
@@ -410,8 +454,11 @@ def build_tree(params: CartPoleParams, force_limit, region, seed, *, Q=(1.0, 1.0
     for name, value, low in (("n_consecutive", n_consecutive, 1), ("batch_size", batch_size, 1),
                              ("max_rounds", max_rounds, 1), ("max_branches", max_branches, 0),
                              ("branches_per_round", branches_per_round, 1), ("horizon", horizon, 1),
-                             ("entry_stride", entry_stride, 1), ("check_every", check_every, 1)):
+                             ("entry_stride", entry_stride, 1), ("check_every", check_every, 1),
+                             ("final_batch", final_batch, 1), ("final_rounds", final_rounds, 0)):
         _int(value, name, low)
+    if not 0 < final_margin < 1:
+        raise ValueError(f"final_margin must be in (0, 1), got {final_margin!r}")
     if not 0 < plan_force_fraction <= 1:
         raise ValueError(f"plan_force_fraction must be in (0, 1], got {plan_force_fraction!r}")
     start = time.perf_counter()
@@ -474,6 +521,17 @@ def build_tree(params: CartPoleParams, force_limit, region, seed, *, Q=(1.0, 1.0
             progress(rounds, tree, stats)
         if stopped:
             break
+    final, final_sims = [], 0
+    for k in range(1, final_rounds + 1):
+        states = _draw_inside(tree, region, final_batch, rng)
+        run = run_tree(tree, states, horizon, planner=planner, check_every=check_every, deep=deep)
+        final_sims += len(states)
+        failures = int((~run.success).sum())
+        shrunk = falsify(tree, run, margin=final_margin) + _exclude_starts(tree, states[~run.success], final_margin)
+        final.append({"pass": k, "samples": len(states), "failures": failures, "shrunk": shrunk,
+                      "seconds": round(time.perf_counter() - start, 2)})
+        if failures == 0:
+            break
     tree.info = {
         "seed": int(seed), "region": region.tolist(), "Q": Qd.tolist(), "R": float(R),
         "n_consecutive": n_consecutive, "batch_size": batch_size, "horizon": horizon,
@@ -481,7 +539,10 @@ def build_tree(params: CartPoleParams, force_limit, region, seed, *, Q=(1.0, 1.0
         "entry_stride": entry_stride, "check_every": check_every, "rho_goal": rho_goal,
         "deep": deep, "mirror": bool(mirror), "backbone": np.asarray(backbone, dtype=float).tolist(),
         "backbone_branches": n_backbone, "goal_simulations": goal_sims, "tree_simulations": sims, "rounds": rounds, "samples": samples,
-        "converged": stopped, "best_consecutive": best, "goal_seconds": round(goal_time, 2),
+        "converged": stopped, "best_consecutive": best,
+        "final_batch": final_batch, "final_rounds": final_rounds, "final_margin": final_margin,
+        "final_passes": final,
+        "final_simulations": final_sims, "goal_seconds": round(goal_time, 2),
         "build_seconds": round(time.perf_counter() - start, 2), "history": history,
     }
     return tree

@@ -8,8 +8,8 @@ import pytest
 from cartpole_course import CartPoleParams, lqr, simulate, wrap_angle
 from cartpole_course.basins import DEFAULT_TOL, basin_of_attraction
 from cartpole_course.lqr_trees import FORMAT_VERSION, LQRTree, TreeFileError, build_tree, quadratic_forms
-from cartpole_course.lqr_trees_build import (TreeRun, add_branch, check_region, falsify, goal_funnel, run_tree,
-                                             sample_in_ellipsoid)
+from cartpole_course.lqr_trees_build import (TreeRun, _exclude_starts, add_branch, check_region, falsify,
+                                             goal_funnel, run_tree, sample_in_ellipsoid)
 from cartpole_course.lqr_trees_tvlqr import affine_systems, goal_lqr, tvlqr
 
 PARAMS = CartPoleParams.blog()
@@ -237,6 +237,32 @@ def test_bad_seed_and_params():
         build_tree(PARAMS, 1.0, REGION, 0.5)
     with pytest.raises(TypeError, match="params must be a CartPoleParams"):
         build_tree("blog", 1.0, REGION, 0)
+
+
+def test_final_passes_falsify_inside_the_funnels_and_stop_at_the_first_clean_one():
+    t = build_tree(PARAMS, 1.0, REGION, 3, **SMALL, final_batch=40, final_rounds=3, final_margin=0.5)
+    passes = t.info["final_passes"]
+    assert 1 <= len(passes) <= 3 and t.info["final_simulations"] == 40 * len(passes)
+    assert all(p["samples"] == 40 for p in passes)
+    assert all(p["failures"] > 0 for p in passes[:-1])           # it went on only after a failure
+    assert passes[-1]["failures"] == 0 or len(passes) == 3
+    before = build_tree(PARAMS, 1.0, REGION, 3, **SMALL)          # the rounds are the same: the passes come after
+    np.testing.assert_array_equal(t.x, before.x)
+    assert np.all(t.rho <= before.rho) and (np.any(t.rho < before.rho) or passes[0]["failures"] == 0)
+
+
+def test_excluding_a_failing_start_removes_it_from_every_funnel(small_tree, tmp_path):
+    tree = LQRTree.load(small_tree.save(tmp_path / "tree.npz"))     # a copy to shrink
+    starts = np.array([[0.0, 0.0, 0.05, 0.0], [0.0, 0.0, -2.5, 3.0]])
+    assert tree.contains(starts).any()
+    changed = _exclude_starts(tree, starts, 0.5)
+    assert changed >= 1 and not tree.contains(starts).any()
+    assert _exclude_starts(tree, starts[:0], 0.5) == 0
+
+
+def test_bad_final_margin():
+    with pytest.raises(ValueError, match="final_margin"):
+        build_tree(PARAMS, 1.0, REGION, 0, final_margin=1.0)
 
 
 def test_a_trajectory_that_leaves_the_track_is_refused():

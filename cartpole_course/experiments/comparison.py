@@ -136,13 +136,17 @@ def run_lqr_learning(budget: Budget, out) -> dict:
 
 
 # ----------------------------------------------------------- lqr_tree_arena
+#: build_tree's options for Part IV's tree: the LQR-trees chapter's rounds and stopping rule as they were when
+#: this tree was stored (it meets the rule in 34 rounds), without the final falsification passes that chapter's
+#: own tree has since been given (``experiments.lqr_trees.BUILD``).
+ARENA_BUILD = {"max_rounds": 80, "max_branches": 200, "batch_size": 100, "n_consecutive": 100}
 def _arena_tree_args(budget: Budget) -> tuple:
     """build_tree's arguments for the arena's plant: Gymnasium's robot, its actuator, the LQR-trees chapter's
     sampling region and options."""
-    from .lqr_trees import BUILD, REGION
+    from .lqr_trees import REGION
 
     plant = Plant()
-    return (plant.params, plant.force_limit, REGION, 0), {**BUILD, **budget["build"]}
+    return (plant.params, plant.force_limit, REGION, 0), {**ARENA_BUILD, **budget["build"]}
 
 
 def _verify_arena_tree(stored):

@@ -53,8 +53,14 @@ PARAMS = CartPoleParams.blog()
 FORCE_LIMIT = 1.0
 #: Where the build draws its samples: the basin grid's rectangle, with a thin slab in x and x_dot.
 REGION = ((-0.05, -0.05, -math.pi, -8.0), (0.05, 0.05, math.pi, 8.0))
-#: build_tree's options for the chapter's tree (beyond params, force limit, region and seed).
-BUILD = {"max_rounds": 80, "max_branches": 200, "batch_size": 100, "n_consecutive": 100}
+#: build_tree's options for the chapter's tree (beyond params, force limit, region and seed): rounds until
+#: 100 consecutive samples are covered (it takes 83), then falsification passes of 1000 states inside the
+#: funnels until one has no failure.
+BUILD = {"max_rounds": 200, "max_branches": 200, "batch_size": 100, "n_consecutive": 100,
+         "final_batch": 1000, "final_rounds": 60, "final_margin": 0.5}
+#: How long the verification runs the tree from a state in a funnel: the rounds' horizon (1250 steps for a
+#: branch to reach the goal's funnel), then 15 s for the goal's LQR to settle within the tolerances.
+VERIFY_STEPS = 2000
 #: Robots for the robustness test: (label, field, factor).
 VARIANTS = (("pole mass -10 %", "mass_pole", 0.9), ("pole mass +10 %", "mass_pole", 1.1),
             ("pole length -10 %", "length", 0.9), ("pole length +10 %", "length", 1.1))
@@ -186,9 +192,9 @@ def _verify(stored):
 
 @study("lqr_trees", chapter="ch-lqr-trees", verify=_verify,
        book=Budget(seeds=1, extra={"grid": 31, "robust_grid": 15, "verify_samples": 100, "reach_grid": 5,
-                                   "reach_iterations": 20, "build": {**BUILD, "max_rounds": 10},
+                                   "reach_iterations": 20, "build": {**BUILD, "max_rounds": 10, "final_rounds": 2},
                                    "variant_grid": 21, "mpc": False}),
-       full=Budget(seeds=1, extra={"grid": 101, "robust_grid": 51, "verify_samples": 1000, "reach_grid": 15,
+       full=Budget(seeds=1, extra={"grid": 101, "robust_grid": 51, "verify_samples": 3000, "reach_grid": 15,
                                    "reach_iterations": 40, "build": BUILD,
                                    "variant_grid": 101, "mpc": True}))
 def run(budget: Budget, out) -> dict:
@@ -221,7 +227,7 @@ def run(budget: Budget, out) -> dict:
     rng = np.random.default_rng(12345)
     draws = rng.uniform(REGION[0], REGION[1], size=(20 * budget["verify_samples"], 4))
     inside = draws[tree.contains(draws)][:budget["verify_samples"]]
-    ok = _converges(tree.policy, inside, 1500)
+    ok = _converges(tree.policy, inside, VERIFY_STEPS)
     np.savez_compressed(out / "verify.npz", states=inside, converged=ok)
 
     th, om = grid(budget["reach_grid"])
