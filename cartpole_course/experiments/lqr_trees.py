@@ -47,7 +47,7 @@ from ._study import Budget, Check, study
 
 __all__ = ["PARAMS", "FORCE_LIMIT", "REGION", "BUILD", "blog_gain", "energy_policy", "grid", "basin_map",
            "controllers", "VARIANTS", "VARIANT", "MPC_WINDOW", "variant_params", "variant_controllers",
-           "variant_grid", "variant_steps", "mpc_controller", "mpc_window"]
+           "variant_grid", "variant_steps", "mpc_controller", "mpc_window", "VERIFY_STEPS", "energy_rungs"]
 
 PARAMS = CartPoleParams.blog()
 FORCE_LIMIT = 1.0
@@ -286,7 +286,7 @@ def run(budget: Budget, out) -> dict:
 
 
 # ------------------------------------------------------------------ energy_reach
-def _energy_rungs(stored_or_budget) -> list:
+def energy_rungs(stored_or_budget) -> list:
     """The dynamic programs of the study: (grid size, steps, omega_max, key)."""
     return [(int(n), int(steps), float(om), f"{n}_{steps}_{om:g}") for n, steps, om in stored_or_budget["rungs"]]
 
@@ -305,7 +305,7 @@ def _on_grid(result, n_grid):
 
 
 def _verify_energy(stored):
-    n, steps, om, key = _energy_rungs(stored.budget)[0]
+    n, steps, om, key = energy_rungs(stored.budget)[0]
     upper, lower, _ = _on_grid(_energy_run(n, steps, om), stored.summary["config"]["grid"])
     a = stored.arrays("energy")
     return [Check(f"energy DP {n} x {n}, {steps} steps: upper bound on the grid", a[f"upper_{key}"], upper),
@@ -322,7 +322,7 @@ def run_energy(budget: Budget, out) -> dict:
     programming on grids of several sizes, and on the basin grid which starts it rules out."""
     n_grid = budget["grid"]
     arrays, metrics = {}, {"out_of_reach": {}, "seconds": {}, "hanging_upper": {}}
-    for n, steps, om, key in _energy_rungs(budget):
+    for n, steps, om, key in energy_rungs(budget):
         t0 = time.perf_counter()
         res = _energy_run(n, steps, om)
         metrics["seconds"][key] = round(time.perf_counter() - t0, 1)
@@ -335,6 +335,6 @@ def run_energy(budget: Budget, out) -> dict:
 
     w_lo, w_hi = tolerance_energies(PARAMS)
     metrics["tolerance_energies"] = [w_lo, w_hi]
-    config = {"grid": n_grid, "rungs": [list(r[:3]) for r in _energy_rungs(budget)], "force_limit": FORCE_LIMIT,
+    config = {"grid": n_grid, "rungs": [list(r[:3]) for r in energy_rungs(budget)], "force_limit": FORCE_LIMIT,
               "params": "CartPoleParams.blog()", "tolerances": list(DEFAULT_TOL)}
     return {"config": config, "seeds": [], "metrics": metrics}
