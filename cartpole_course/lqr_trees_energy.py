@@ -67,14 +67,6 @@ def tolerance_energies(params: CartPoleParams, tol=DEFAULT_TOL) -> tuple:
     return float(w.min()), float(w.max())
 
 
-def _check_int(value, name, low):
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an int, got {type(value).__name__}")
-    if value < low:
-        raise ValueError(f"{name} must be >= {low}, got {value}")
-    return int(value)
-
-
 @dataclass(frozen=True)
 class EnergyReach:
     """The result of :func:`energy_reach`: the range of energy reachable from each grid state.
@@ -181,12 +173,12 @@ def energy_reach(params: CartPoleParams, force_limit: float, steps: int, *, n_th
     ValueError, TypeError
         For a force limit <= 0, negative steps, a grid smaller than 8 or a non-positive ``omega_max``.
     """
+    from .lqr_trees_build import _check_force_limit, _int
+
     p = check_params(params)
-    if isinstance(force_limit, bool) or not isinstance(force_limit, numbers.Real) or not np.isfinite(force_limit) \
-            or force_limit <= 0:
-        raise ValueError(f"force_limit must be a finite number > 0 (N), got {force_limit!r}")
-    steps = _check_int(steps, "steps", 0)
-    n_theta, n_theta_dot = _check_int(n_theta, "n_theta", 8), _check_int(n_theta_dot, "n_theta_dot", 8)
+    force_limit = _check_force_limit(force_limit)
+    steps = _int(steps, "steps", 0)
+    n_theta, n_theta_dot = _int(n_theta, "n_theta", 8), _int(n_theta_dot, "n_theta_dot", 8)
     if not (isinstance(omega_max, numbers.Real) and np.isfinite(omega_max) and omega_max > 0):
         raise ValueError(f"omega_max must be a finite number > 0 (rad/s), got {omega_max!r}")
     theta = -np.pi + np.arange(n_theta) * (2 * np.pi / n_theta)

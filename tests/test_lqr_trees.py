@@ -239,14 +239,14 @@ def test_bad_seed_and_params():
         build_tree("blog", 1.0, REGION, 0)
 
 
-def test_final_passes_falsify_inside_the_funnels_and_stop_at_the_first_clean_one():
+def test_final_passes_falsify_inside_the_funnels_and_stop_at_the_first_clean_one(small_tree):
     t = build_tree(PARAMS, 1.0, REGION, 3, **SMALL, final_batch=40, final_rounds=3, final_margin=0.5)
     passes = t.info["final_passes"]
     assert 1 <= len(passes) <= 3 and t.info["final_simulations"] == 40 * len(passes)
     assert all(p["samples"] == 40 for p in passes)
     assert all(p["failures"] > 0 for p in passes[:-1])           # it went on only after a failure
     assert passes[-1]["failures"] == 0 or len(passes) == 3
-    before = build_tree(PARAMS, 1.0, REGION, 3, **SMALL)          # the rounds are the same: the passes come after
+    before = small_tree                                           # the rounds are the same: the passes come after
     np.testing.assert_array_equal(t.x, before.x)
     assert np.all(t.rho <= before.rho) and (np.any(t.rho < before.rho) or passes[0]["failures"] == 0)
 

@@ -171,7 +171,8 @@ def _verify(stored):
     cfg = stored.summary["config"]
     tree = LQRTree.load(stored.file("tree.npz"))
     checks = []
-    again = build_tree(PARAMS, FORCE_LIMIT, REGION, cfg["seed"], **{**cfg["build"], "max_rounds": 2})
+    # the first 2 rounds, without the final passes (they change only the levels rho, not compared here)
+    again = build_tree(PARAMS, FORCE_LIMIT, REGION, cfg["seed"], **{**cfg["build"], "max_rounds": 2, "final_rounds": 0})
     n = again.n_nodes
     for name in ("x", "u", "K", "S", "next"):
         checks.append(Check(f"rebuilt tree, first 2 rounds: node array {name}", getattr(tree, name)[:n],
