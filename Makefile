@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 MATHJAX := book/_static/mathjax/tex-chtml.js
 JB_FLAGS := -W -n --keep-going
 
-.PHONY: help venv book book-html exercises reset-exercises handout grade chapter chromium test unit lab bench clean distclean
+.PHONY: help venv book book-html students exercises reset-exercises handout grade chapter chromium test unit lab bench clean distclean
 
 help:
 	@echo "make book       build the HTML book into _build/html (executes every chapter)"
@@ -49,7 +49,12 @@ $(MATHJAX): $(STAMP)
 
 # Never deletes a student's work: a student notebook is replaced only when its
 # source changed, and an edited one is first kept as <chapter>-yours-<time>.ipynb.
-exercises: $(STAMP)
+# The student notebooks alone, in seconds: the book's pages link them ({download}), so the
+# build needs them before it starts; `exercises` then finds them up to date.
+students: $(STAMP)
+	$(BIN)/python -m cartpole_course.exercisegen --students exercises
+
+exercises: $(STAMP) students
 	$(BIN)/python -m cartpole_course.exercisegen exercises
 
 # The only target that removes exercises/student/, and it first moves every
@@ -91,7 +96,7 @@ book: book-html exercises
 # $(BOOK_OK) exists only after a build with no warning (tests/test_book.py checks it).
 # prebuild runs the chapters that are not cached yet, two at a time, into
 # jupyter-cache; the build then takes every chapter from the cache.
-book-html: $(STAMP) $(MATHJAX) $(PKG_STAMP)
+book-html: $(STAMP) $(MATHJAX) $(PKG_STAMP) students
 	rm -f $(BOOK_OK)
 	$(BIN)/python -m cartpole_course.prebuild .
 	$(BIN)/jupyter-book build . $(JB_FLAGS)

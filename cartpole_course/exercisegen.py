@@ -482,12 +482,13 @@ def is_edited(path) -> bool:
 
 
 def generate(src_dir="exercises", *, execute: bool = True, force: bool = False, log=print,
-             jobs: int | None = None) -> list[Path]:
+             jobs: int | None = None, solutions: bool = True) -> list[Path]:
     """Write student and solution notebooks for every ``<src_dir>/*.md``; return the files written.
 
     A student notebook is replaced only when its source (or this generator)
     changed, and one that the student edited is first kept as
-    ``<name>-yours-<time>.ipynb``. Solutions run ``jobs`` at a time.
+    ``<name>-yours-<time>.ipynb``. Solutions run ``jobs`` at a time; with
+    ``solutions=False`` only the student notebooks are written (the book links them).
     """
     src_dir = Path(src_dir)
     sources = sorted(src_dir.glob("*.md"))
@@ -516,7 +517,7 @@ def generate(src_dir="exercises", *, execute: bool = True, force: bool = False, 
             written.append(s_path)
             log(f"exercisegen: wrote {s_path}")
         k_hash = _sha(text, generator, package, execute)
-        if force or _stored(k_path).get("source_sha256") != k_hash:
+        if solutions and (force or _stored(k_path).get("source_sha256") != k_hash):
             solution.cells.insert(0, nbformat.v4.new_markdown_cell(_solution_intro(name), id="about"))
             to_run.append((src, solution, k_path, {"kind": "solution", "source": src.name,
                                                    "source_sha256": k_hash, "executed": execute}))
@@ -618,6 +619,8 @@ def main(argv=None) -> int:
     parser.add_argument("--jobs", type=int, default=None, help="solution notebooks to run at once (default 2)")
     parser.add_argument("--handout", metavar="DIR", default=None,
                         help="write the student notebooks, the package and a README into DIR (no solutions)")
+    parser.add_argument("--students", action="store_true",
+                        help="write only the student notebooks (the book's download links need them)")
     parser.add_argument("--reset", action="store_true",
                         help="move edited student notebooks to kept-<time>/, then write fresh ones")
     args = parser.parse_args(argv)
@@ -632,6 +635,8 @@ def main(argv=None) -> int:
                 nb, text = read_source(src)
                 make_student(nb, str(src), text)
                 print(f"exercisegen: {src}: {len(stub_messages(nb, str(src)))} exercise(s), markers OK")
+        elif args.students:
+            generate(args.src_dir, execute=False, force=args.force, solutions=False)
         else:
             generate(args.src_dir, execute=not args.no_execute, force=args.force, jobs=args.jobs)
     except ExerciseSourceError as exc:
