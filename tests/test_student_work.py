@@ -118,3 +118,17 @@ def test_no_other_target_touches_student_notebooks(target):
 def test_the_book_build_does_not_read_or_write_the_exercises_folder():
     config = yaml.safe_load((ROOT / "_config.yml").read_text(encoding="utf-8"))
     assert "exercises" in config["exclude_patterns"]
+
+
+def test_students_only_writes_the_student_notebooks_and_a_full_run_keeps_them(tmp_path):
+    """`make book` writes the student notebooks first (its pages link them); `make exercises` then keeps them."""
+    src = tmp_path / "ex"
+    src.mkdir()
+    shutil.copy(ROOT / "exercises" / "eom.md", src)
+    student = src / "student" / "eom.ipynb"
+    assert gen.main(["--students", str(src)]) == 0
+    assert student.exists() and not (src / "solutions").exists()
+    before = student.read_bytes()
+    written = gen.generate(src, execute=False, log=lambda *a: None)
+    assert student not in written and student.read_bytes() == before
+    assert (src / "solutions" / "eom.ipynb") in written
