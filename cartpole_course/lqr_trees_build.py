@@ -429,14 +429,16 @@ def build_tree(params: CartPoleParams, force_limit, region, seed, *, Q=(1.0, 1.0
     backbone_horizon, backbone_iterations : int
         Their horizon (steps) and iLQR iterations.
     final_batch, final_rounds : int
-        After the rounds, up to ``final_rounds`` passes of falsification alone:
-        ``final_batch`` states drawn from the region *inside* the funnels, run
-        through the tree, and every failure shrinks the funnels as in the
-        rounds, and also every funnel that contains its start. The passes stop at the first one without a failure. Default: no
-        such pass. Each failure lowers the levels to ``final_margin`` times the
-        failing cost-to-go (the rounds use 0.99). (The stopping rule passes a tree whose funnels still fail from
-        a few per cent of their states: 100 consecutive successes are likely even
-        then. These passes test the funnels with many more states.)
+        After the rounds, up to ``final_rounds`` passes of falsification alone
+        (default: none). A pass draws ``final_batch`` states from the region
+        *inside* the funnels and runs them through the tree; each failure shrinks
+        the funnels along its path, as in the rounds, and also every funnel that
+        contains its start. The passes stop at the first one without a failure.
+        (The stopping rule can pass a tree whose funnels still fail from a few
+        per cent of their states; these passes test them with many more.)
+    final_margin : float
+        In (0, 1): a pass lowers each level to ``final_margin`` times the failing
+        cost-to-go (the rounds use 0.99).
     progress : callable, optional
         Called as ``progress(round, tree, stats)`` after each round.
 
