@@ -58,6 +58,13 @@ def test_build_had_no_warning(built):
             f"{page} is newer than the last successful build; run `make book`")
 
 
+@pytest.mark.parametrize("f", TOC)
+def test_no_page_shows_a_failed_check(built, f):
+    """A stored study that disagrees stops the build (StoredStudy.verified raises); no page may say DIFFERS."""
+    text = (built / f"{f}.html").read_text(encoding="utf-8")
+    assert "DIFFERS" not in text and "StaleResults" not in text, f"{f}.html shows a failed check"
+
+
 def test_index_redirects_to_root(built):
     assert f"{TOC[0]}.html" in (built / "index.html").read_text(encoding="utf-8")
 

@@ -88,3 +88,13 @@ def test_references_parse_and_every_citation_is_in_them():
             cited |= {k.strip() for k in group.split(",")}
     assert cited, "no citations found"
     assert not cited - keys, f"cited but not in references.bib: {sorted(cited - keys)}"
+
+
+def test_chapters_check_stored_studies_by_raising():
+    """A chapter recomputes a stored study with ``verified()``, which raises on a disagreement, never with
+    ``verify()``, whose failed checks a cell could print for the reader to see."""
+    sources = sorted((ROOT / "book").glob("*.md")) + sorted((ROOT / "cartpole_course" / "chapters").glob("*.py"))
+    offenders = [f"{p.relative_to(ROOT)}:{i}" for p in sources
+                 for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1)
+                 if ".verify(" in line or "DIFFERS" in line]
+    assert not offenders, f"use StoredStudy.verified() instead: {offenders}"

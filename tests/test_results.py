@@ -1,20 +1,24 @@
-"""Every stored study in results/ is what its command makes: recompute part of each and compare.
+"""Every stored study in results/ is what its command makes, on any CPU: recompute part of each and compare.
 
-A study's ``verify`` trains or simulates part of it again (for example seed 0's
-first episodes, or the stored policy of run 0 on a few test episodes) and
-compares with the stored numbers. The comparisons are exact: the runs are
-deterministic in float64/float32 on one machine type, and CI runs on the same
-kind of machine as the one that made the results. (On another CPU, numpy's and
-torch's transcendental functions may round differently in the last bit, and a
-chaotic training run amplifies that: a failure there means "recompute the
-study on this machine", not a bug.)
+A study's ``verify`` first checks the stored files against the SHA-256 digests
+in ``summary.json`` (so an edited number anywhere fails), then trains or
+simulates part of the study again (seed 0's first episodes, the first rounds
+of a tree, the stored policy of run 0 on a few test episodes) and compares by
+the rule each quantity allows on any machine (:class:`~cartpole_course.experiments.Check`):
+exactly for discrete results that rounding cannot flip, within a stated
+tolerance for short floating-point computations, and by a statistic within
+bounds for chaotic ones. ``make test-foreign`` runs these tests under another
+CPU's arithmetic (torch's scalar kernels, an older BLAS core, numpy without its
+AVX loops), as a student's laptop would.
 """
 
 import json
+import shutil
 
+import numpy as np
 import pytest
 
-from cartpole_course.experiments import RESULTS, StoredStudy, studies
+from cartpole_course.experiments import RESULTS, StoredStudy, seal_stored, studies
 
 STORED = sorted(p.name for p in RESULTS.iterdir() if (p / "summary.json").exists()) if RESULTS.exists() else []
 
@@ -49,3 +53,57 @@ def test_stored_study_recomputes(name):
 def test_results_stay_small():
     total = sum(f.stat().st_size for f in RESULTS.rglob("*") if f.is_file()) if RESULTS.exists() else 0
     assert total < 20e6, f"results/ holds {total / 1e6:.1f} MB"
+
+
+@pytest.mark.parametrize("name", STORED)
+def test_every_recomputed_check_says_why_it_holds_on_any_cpu(name):
+    """Each comparison (after the digests) states why its rule, exact or not, holds on another CPU."""
+    checks = StoredStudy(RESULTS / name).verify()[1:]
+    silent = [c.what for c in checks if not c.why.strip()]
+    assert not silent, f"{name}: checks without a reason: {silent}"
+
+
+#: A stored number a verify recomputes, per study: (file, array, index). Edited in a copy, it must fail twice:
+#: by the digest, and (after the copy's digests are forged by sealing it again) by the recomputation.
+EDITS = {"learning_rate": ("learning_rate", "episode_lengths", (-1, 0, 3)),
+         "lqr_learning": ("lqr_learning", "identify_gains", (0, 0, 1)),
+         "swingup_variants": ("variants", "states_2", (20, 2))}
+
+
+def _copy_with_edit(name, tmp_path):
+    folder = tmp_path / name
+    shutil.copytree(RESULTS / name, folder)
+    file, array, index = EDITS[name]
+    with np.load(folder / f"{file}.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    value = arrays[array][index]
+    arrays[array][index] = value + 1 if np.issubdtype(arrays[array].dtype, np.integer) else value * (1 + 1e-3)
+    np.savez_compressed(folder / f"{file}.npz", **arrays)
+    return folder
+
+
+@pytest.mark.parametrize("name", sorted(EDITS))
+def test_an_edited_number_fails_verify(name, tmp_path):
+    folder = _copy_with_edit(name, tmp_path)
+    checks = StoredStudy(folder).verify()
+    assert not checks[0].ok and "its bytes differ" in checks[0].what
+    # a forger who also rewrites the digests: the recomputation still finds the edit
+    summary = json.loads((folder / "summary.json").read_text())
+    del summary["integrity"]
+    (folder / "summary.json").write_text(json.dumps(summary))
+    seal_stored(name, tmp_path)
+    checks = StoredStudy(folder).verify()
+    assert checks[0].ok
+    failed = [c.what for c in checks[1:] if not c.ok]
+    assert failed, f"{name}: the edit of {EDITS[name]} went unnoticed by the recomputation"
+
+
+def test_an_edited_metric_fails_verify(tmp_path):
+    folder = tmp_path / "baseline"
+    shutil.copytree(RESULTS / "baseline", folder)
+    summary = json.loads((folder / "summary.json").read_text())
+    first = next(iter(summary["metrics"]))
+    summary["metrics"][first]["mean"] += 0.01
+    (folder / "summary.json").write_text(json.dumps(summary, indent=1))
+    check = StoredStudy(folder).verify()[0]
+    assert not check.ok and "summary.json: its content differs" in check.what

@@ -34,7 +34,7 @@ def test_every_study_is_registered_once_with_two_budgets_and_a_check():
         assert spec.name == name and spec.description and spec.chapter.startswith("ch-")
         assert isinstance(spec.book, Budget) and isinstance(spec.full, Budget)
         assert spec.verify is not None, f"study {name} has no verify"
-    with pytest.raises(ValueError, match="unknown study 'nope'; known: "):
+    with pytest.raises(ValueError, match="unknown study 'nope'. Known studies: "):
         get_study("nope")
     with pytest.raises(ValueError, match="size must be 'book' or 'full'"):
         get_study("baseline").budget("huge")
@@ -70,7 +70,7 @@ def test_run_study_writes_provenance_and_reads_back(toy_study, tmp_path):
     stored = StoredStudy(tmp_path)
     assert stored.budget == Budget(5) and stored.metrics == {"sum": 20}
     assert "python -m cartpole_course.experiments toy --full" in stored.provenance()
-    assert [c.ok for c in stored.verify()] == [True]
+    assert [c.ok for c in stored.verify()] == [True, True]  # the digests, then the study's own check
     with pytest.raises(FileNotFoundError, match="stored no nope.npz; it has \\['toy'\\]"):
         stored.arrays("nope")
 
@@ -90,9 +90,60 @@ def test_missing_results_say_which_command_makes_them(tmp_path):
 def test_check_exact_and_tolerant():
     assert Check("a", [1.0, 2.0], [1.0, 2.0]).ok
     assert not Check("a", [1.0, 2.0], [1.0, 2.0 + 1e-12]).ok
-    assert Check("a", [1.0, 2.0], [1.0, 2.0 + 1e-12], exact=False, rtol=1e-9).ok
+    assert Check.close("a", [1.0, 2.0], [1.0, 2.0 + 1e-12], rtol=1e-9, why="rounding").ok
+    assert not Check.close("a", [1.0, 2.0], [1.0, 2.0 + 1e-6], rtol=1e-9, why="rounding").ok
+    assert Check.close("a", [0.0], [1e-10], atol=1e-9, why="rounding").ok
     assert not Check("a", [1.0], [1.0, 2.0]).ok
-    assert "DIFFERS exactly" in str(Check("a", [1], [2]))
+    assert "DIFFERS (exactly; 1 of 1 entries differ" in str(Check("a", [1], [2]))
+    assert "within rtol 1e-09" in str(Check.close("a", [1.0], [1.0], rtol=1e-9, why="x"))
+
+
+def test_check_bounds_for_statistics():
+    assert Check.within("mean", 0.5, 0.4, 0.6, why="a statistic").ok
+    assert not Check.within("mean", 0.7, 0.4, 0.6, why="a statistic").ok
+    assert not Check.within("mean", float("nan"), 0.4, 0.6, why="a statistic").ok
+    assert "allowed [0.4, 0.6]" in str(Check.within("mean", 0.7, 0.4, 0.6, why="a statistic"))
+
+
+def test_a_tolerance_must_say_why():
+    with pytest.raises(ValueError, match="must say why"):
+        Check.close("a", [1.0], [1.0], rtol=1e-9, why="")
+    with pytest.raises(ValueError, match="needs rtol or atol"):
+        Check.close("a", [1.0], [1.0], why="because")
+    with pytest.raises(ValueError, match="Check.rtol must be a number >= 0"):
+        Check("a", [1.0], [1.0], rtol=-1.0, why="x")
+    with pytest.raises(ValueError, match="Check.kind must be one of"):
+        Check("a", [1.0], [1.0], kind="roughly")
+
+
+def test_run_study_seals_its_files(toy_study, tmp_path):
+    run_study("toy", "full", tmp_path, command="python -m cartpole_course.experiments toy --full")
+    stored = StoredStudy(tmp_path)
+    assert stored.integrity_problems() == []
+    assert set(stored.summary["integrity"]["files"]) == {"toy.npz"}
+    assert stored.summary["machine"]["cpu"]["vector_extensions"] is not None
+    assert "blas" in stored.summary["machine"] and "torch_cpu_capability" in stored.summary["machine"]
+    # a number edited in summary.json is found
+    data = json.loads((tmp_path / "summary.json").read_text())
+    data["metrics"]["sum"] = 21
+    (tmp_path / "summary.json").write_text(json.dumps(data))
+    assert any("summary.json: its content differs" in p for p in StoredStudy(tmp_path).integrity_problems())
+    assert not StoredStudy(tmp_path).verify()[0].ok
+    with pytest.raises(_study.StaleResults, match="does not agree with the package now"):
+        StoredStudy(tmp_path).verified()
+
+
+def test_seal_stored_refuses_a_sealed_study(toy_study, tmp_path, monkeypatch):
+    run_study("toy", "full", tmp_path / "toy")
+    with pytest.raises(ValueError, match="sealed already"):
+        _study.seal_stored("toy", tmp_path)
+    data = json.loads((tmp_path / "toy" / "summary.json").read_text())
+    del data["integrity"]
+    (tmp_path / "toy" / "summary.json").write_text(json.dumps(data))
+    assert "holds no integrity digests" in StoredStudy(tmp_path / "toy").integrity_problems()[0]
+    sealed = _study.seal_stored("toy", tmp_path)
+    assert sealed["integrity"]["sealed_later"]["command"].endswith("toy --seal")
+    assert StoredStudy(tmp_path / "toy").integrity_problems() == []
 
 
 def test_jsonable():
@@ -110,3 +161,30 @@ def test_command_line_lists_and_rejects(capsys):
     assert "variance" in out and "full:" in out and "book:" in out
     with pytest.raises(SystemExit):
         main(["nope"])
+
+
+def test_an_unknown_study_is_named_before_the_studies_are_imported():
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom cartpole_course.experiments.__main__ import main\n"
+            "try:\n    main(['no_such_study'])\nexcept SystemExit:\n    pass\n"
+            "print('torch' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert "unknown study 'no_such_study'" in out.stderr and "Known studies: ac_ablation" in out.stderr
+    assert out.stdout.strip() == "False"
+
+
+def test_load_results_names_an_unknown_study():
+    from cartpole_course.experiments import UnknownStudy, load_results
+
+    with pytest.raises(UnknownStudy, match="unknown study 'no_such_study'.*Known studies: .*variance"):
+        load_results("no_such_study")
+    with pytest.raises(ValueError, match="Did you mean 'variance'"):
+        load_results("varience")
+
+
+def test_the_cheap_name_list_is_the_registry():
+    from cartpole_course._results import STUDY_NAMES
+
+    assert sorted(STUDY_NAMES) == sorted(studies())

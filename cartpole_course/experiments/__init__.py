@@ -14,8 +14,8 @@ stored results with :func:`load_results`; the plots and claims tables that
 chapters draw from them live in :mod:`cartpole_course.chapters`.
 """
 
-from ._study import (RESULTS, Budget, Check, StoredStudy, Study, get_study, jsonable, load_results, run_study,
-                     studies, study)
+from ._study import (RESULTS, Budget, Check, StaleResults, StoredStudy, Study, UnknownStudy, get_study, jsonable,
+                     load_results, run_study, seal_stored, studies, study)
 
-__all__ = ["RESULTS", "Budget", "Check", "StoredStudy", "Study", "get_study", "jsonable", "load_results",
-           "run_study", "studies", "study"]
+__all__ = ["RESULTS", "Budget", "Check", "StaleResults", "StoredStudy", "Study", "UnknownStudy", "get_study",
+           "jsonable", "load_results", "run_study", "seal_stored", "studies", "study"]

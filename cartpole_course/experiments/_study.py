@@ -39,12 +39,14 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["RESULTS", "Budget", "Check", "StoredStudy", "Study", "get_study", "jsonable", "load_results",
-           "run_study", "studies", "study"]
+from .._results import RESULTS, UnknownStudy, check_study_name, file_digests, results_root, summary_digest
+from .._results import StoredStudy as _StoredStudy
+
+__all__ = ["PREFIX_WHY", "RESULTS", "Budget", "Check", "StaleResults", "StoredStudy", "Study", "UnknownStudy", "get_study",
+           "jsonable", "load_results", "run_study", "seal_stored", "studies", "study"]
 
 #: The repository's results folder (next to the package).
 ROOT = Path(__file__).resolve().parents[2]
-RESULTS = ROOT / "results"
 
 
 # --------------------------------------------------------------- the budget
@@ -123,28 +125,115 @@ class Budget:
 
 
 # ------------------------------------------------------------ the registry
+#: The kinds of comparison a :class:`Check` makes (see its docstring).
+CHECK_KINDS = ("exact", "close", "bounds")
+
+
 @dataclass(frozen=True)
 class Check:
-    """One comparison of a recomputed number (or array) with the stored one."""
+    """One comparison of a recomputed number (or array) with the stored one, by a stated rule.
+
+    What is compared how (the course's policy; README.md, "Exact, close or a statistic"):
+
+    * **exact** (``rtol == atol == 0``): integers and other discrete results
+      that are provably stable on any machine: a count of a fixed integer
+      computation, the bytes of a file, an episode length of a fixed policy
+      from states well inside its margins, a decision with a wide margin. Say
+      in ``why`` what makes it stable.
+    * **close** (``rtol`` and/or ``atol`` > 0): floating-point results of short
+      computations (a gain, a Riccati step, the first seconds of a trajectory,
+      the first epochs of training). BLAS, SIMD loops and torch kernels round
+      differently on different CPUs, so the last bits differ; the tolerance is
+      chosen from the computation's conditioning, and ``why`` says how.
+    * **bounds** (``Check.within``): a statistic of a long, chaotic
+      computation (a training run's score, a basin's fraction) must lie in a
+      stated interval; ``why`` gives the interval's reason.
+
+    A study's ``verify`` also checks the stored files' SHA-256 digests
+    (:meth:`StoredStudy.integrity_problems`), so an edited number anywhere in
+    a stored file fails even where the recomputation is only approximate.
+    """
 
     what: str
     stored: object
     recomputed: object
-    exact: bool = True
     rtol: float = 0.0
+    atol: float = 0.0
+    why: str = ""
+    kind: str = "exact"
+
+    def __post_init__(self):
+        if self.kind not in CHECK_KINDS:
+            raise ValueError(f"Check.kind must be one of {CHECK_KINDS}, got {self.kind!r}")
+        for name in ("rtol", "atol"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
+                raise ValueError(f"Check.{name} must be a number >= 0, got {v!r}")
+        if self.kind == "exact" and (self.rtol or self.atol):
+            object.__setattr__(self, "kind", "close")
+        if self.kind == "close" and not (self.rtol or self.atol):
+            raise ValueError(f"Check {self.what!r}: a close comparison needs rtol or atol > 0")
+        if self.kind != "exact" and not self.why.strip():
+            raise ValueError(f"Check {self.what!r}: a {self.kind} comparison must say why (its tolerance's reason)")
+
+    @classmethod
+    def close(cls, what, stored, recomputed, *, rtol: float = 0.0, atol: float = 0.0, why: str) -> "Check":
+        """Equal within ``rtol``/``atol`` (``|a - b| <= atol + rtol |a|``), for the reason ``why``."""
+        return cls(what, stored, recomputed, rtol=rtol, atol=atol, why=why, kind="close")
+
+    @classmethod
+    def within(cls, what, value, low, high, *, why: str) -> "Check":
+        """A statistic ``value`` (of a chaotic run) lies in ``[low, high]``, for the reason ``why``."""
+        return cls(what, (float(low), float(high)), value, why=why, kind="bounds")
 
     @property
     def ok(self) -> bool:
+        if self.kind == "bounds":
+            low, high = self.stored
+            v = np.asarray(self.recomputed, dtype=float)
+            return bool(np.all(np.isfinite(v)) and np.all((v >= low) & (v <= high)))
         a, b = np.asarray(self.stored), np.asarray(self.recomputed)
         if a.shape != b.shape:
             return False
-        if self.exact:
+        if self.kind == "exact":
             return bool(np.array_equal(a, b, equal_nan=True))
-        return bool(np.allclose(a, b, rtol=self.rtol, atol=0.0, equal_nan=True))
+        return bool(np.allclose(b.astype(float), a.astype(float), rtol=self.rtol, atol=self.atol, equal_nan=True))
+
+    def worst(self) -> str:
+        """How far apart the two are (for a failure message)."""
+        if self.kind == "bounds":
+            return f"value {np.asarray(self.recomputed)!r}, allowed [{self.stored[0]:g}, {self.stored[1]:g}]"
+        a, b = np.asarray(self.stored), np.asarray(self.recomputed)
+        if a.shape != b.shape:
+            return f"shapes {a.shape} stored, {b.shape} recomputed"
+        if not a.size:
+            return "empty"
+        try:
+            d = np.abs(a.astype(float) - b.astype(float))
+        except (TypeError, ValueError):
+            return f"{int(np.sum(a != b))} of {a.size} entries differ"
+        i = int(np.nanargmax(d)) if np.isfinite(d).any() else 0
+        return (f"{int(np.sum(d > 0))} of {a.size} entries differ; largest |difference| {d.flat[i]:.3g} "
+                f"(stored {a.flat[i]!r}, recomputed {b.flat[i]!r})")
 
     def __str__(self):
-        how = "exactly" if self.exact else f"within rtol {self.rtol:g}"
-        return f"{self.what}: {'agrees' if self.ok else 'DIFFERS'} {how}"
+        how = {"exact": "exactly", "close": f"within rtol {self.rtol:g}, atol {self.atol:g}",
+               "bounds": f"within [{self.stored[0]:g}, {self.stored[1]:g}]" if self.kind == "bounds" else ""}[self.kind]
+        if self.ok:
+            return f"{self.what}: agrees {how}"
+        return f"{self.what}: DIFFERS ({how}; {self.worst()})"
+
+
+#: The reason an exact comparison of a training run's first episodes holds on any CPU (see :class:`Check`).
+PREFIX_WHY = ("integers (episode lengths or returns of +1 a step) of the first episodes of a seeded run: "
+              "rounding differences between CPUs start at ~1e-7 of an action's probability and grow with "
+              "each update, and change a sampled action only once they reach a draw's distance from its "
+              "threshold; the prefix compared is short enough that this is improbable (REINFORCE at lr 0.03 "
+              "first changed at episode 92 under the foreign-CPU mode, so such prefixes stop at 20-30)")
+
+
+class StaleResults(AssertionError):
+    """A stored study disagrees with what the package computes now (or its files were edited)."""
 
 
 @dataclass(frozen=True)
@@ -201,6 +290,8 @@ def studies() -> dict:
 
 
 def get_study(name: str) -> Study:
+    if name not in _REGISTRY:
+        check_study_name(name)  # before the study modules (and torch) are imported
     known = studies()
     if name not in known:
         raise ValueError(f"unknown study {name!r}; known: {', '.join(known)}")
@@ -242,19 +333,70 @@ def package_commit() -> dict:
     return {"commit": commit, "package_modified": bool(dirty) if dirty is not None else None}
 
 
+def _cpu() -> dict:
+    """The CPU's model and the vector extensions its arithmetic can use (Linux: /proc/cpuinfo)."""
+    model, flags = platform.processor() or None, []
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        text = ""
+    for line in text.splitlines():
+        key, _, value = line.partition(":")
+        key = key.strip()
+        if key in ("model name", "Hardware") and model in (None, "", platform.machine()):
+            model = value.strip()
+        elif key in ("flags", "Features") and not flags:
+            flags = value.split()
+    vector = sorted(f for f in flags if f.startswith(("avx", "sse", "fma", "neon", "asimd", "sve", "amx")))
+    return {"model": model, "vector_extensions": vector}
+
+
+def _blas() -> list:
+    """The BLAS libraries loaded, with their core type (threadpoolctl), or numpy's build record."""
+    try:
+        import threadpoolctl
+
+        return [{k: info.get(k) for k in ("internal_api", "version", "architecture", "threading_layer",
+                                          "num_threads")}
+                for info in threadpoolctl.threadpool_info() if info.get("user_api") == "blas"]
+    except Exception:  # pragma: no cover - threadpoolctl is pinned in requirements.txt
+        import numpy
+
+        cfg = numpy.show_config(mode="dicts") or {}
+        return [cfg.get("Build Dependencies", {}).get("blas", {})]
+
+
 def machine() -> dict:
-    """What the results were computed on."""
+    """What the results were computed on: cores, CPU and its vector extensions, BLAS, the libraries.
+
+    The arithmetic of a stored study's last bits depends on these (see :class:`Check`).
+    """
     import numpy
 
     info = {"cores": os.cpu_count(), "python": platform.python_version(), "numpy": numpy.__version__,
-            "platform": platform.platform(), "processor": platform.machine()}
+            "platform": platform.platform(), "processor": platform.machine(), "cpu": _cpu(), "blas": _blas(),
+            "environment": {k: os.environ[k] for k in ("OPENBLAS_CORETYPE", "ATEN_CPU_CAPABILITY",
+                                                       "NPY_DISABLE_CPU_FEATURES") if k in os.environ}}
+    try:
+        numpy_simd = numpy.show_config(mode="dicts").get("SIMD Extensions", {})
+        info["numpy_simd"] = {"baseline": numpy_simd.get("baseline"), "found": numpy_simd.get("found")}
+    except Exception:  # pragma: no cover
+        info["numpy_simd"] = None
     try:
         import torch
 
         info["torch"] = torch.__version__
+        info["torch_cpu_capability"] = torch.backends.cpu.get_cpu_capability()
     except ImportError:  # pragma: no cover
         info["torch"] = None
     return info
+
+
+def seal(summary: dict, folder) -> dict:
+    """``summary`` with its ``integrity`` entry: the SHA-256 of every file in ``folder`` and of the summary."""
+    summary = {k: v for k, v in summary.items() if k != "integrity"}
+    summary["integrity"] = {"files": file_digests(folder), "summary": summary_digest(jsonable(summary))}
+    return summary
 
 
 def run_study(name: str, size: str = "book", out=None, *, command: str | None = None) -> dict:
@@ -293,27 +435,34 @@ def run_study(name: str, size: str = "book", out=None, *, command: str | None = 
     }
     summary.setdefault("seeds", list(range(budget.seeds)))
     summary.setdefault("config", {})
-    (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=1, allow_nan=False) + "\n")
+    summary = seal(jsonable(summary), out)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, allow_nan=False) + "\n")
+    return summary
+
+
+def seal_stored(name: str, root=None) -> dict:
+    """Add the integrity digests to a stored study made before ``run_study`` wrote them.
+
+    ``python -m cartpole_course.experiments NAME --seal``: computes the digests of
+    the files as they are now (so run it only on files that ``--full`` wrote and
+    nobody edited since: ``git diff`` shows that), and records when and at which
+    commit they were sealed. It changes nothing else in ``summary.json``.
+    """
+    stored = load_results(name, root)
+    if isinstance(stored.summary.get("integrity"), dict):
+        raise ValueError(f"{name} is sealed already; a study run by --full is sealed when it is written")
+    summary = seal(stored.summary, stored.path)
+    summary["integrity"]["sealed_later"] = {
+        "command": f"python -m cartpole_course.experiments {name} --seal",
+        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "commit": package_commit()["commit"]}
+    (stored.path / "summary.json").write_text(json.dumps(summary, indent=1, allow_nan=False) + "\n")
     return summary
 
 
 # ------------------------------------------------------------------ reading
-class StoredStudy:
-    """A study's stored results: ``summary`` (the dict of ``summary.json``) and its files."""
-
-    def __init__(self, path: Path):
-        self.path = Path(path)
-        file = self.path / "summary.json"
-        if not file.exists():
-            raise FileNotFoundError(
-                f"no stored results at {self.path}: run `python -m cartpole_course.experiments "
-                f"{self.path.name} --full`")
-        self.summary = json.loads(file.read_text())
-        self.name = self.summary["study"]
-
-    @property
-    def metrics(self) -> dict:
-        return self.summary["metrics"]
+class StoredStudy(_StoredStudy):
+    """A study's stored results (:class:`cartpole_course._results.StoredStudy`), with its budget and check."""
 
     @property
     def budget(self) -> Budget:
@@ -322,36 +471,42 @@ class StoredStudy:
         return Budget(**{k: v for k, v in d.items() if k in names},
                       extra={k: v for k, v in d.items() if k not in names})
 
-    def arrays(self, name: str) -> dict:
-        """The arrays of ``NAME.npz``, as a dict of ndarrays."""
-        file = self.path / f"{name}.npz"
-        if not file.exists():
-            have = sorted(p.stem for p in self.path.glob("*.npz"))
-            raise FileNotFoundError(f"{self.name} stored no {name}.npz; it has {have}")
-        with np.load(file, allow_pickle=False) as data:
-            return {k: data[k] for k in data.files}
-
-    def file(self, name: str) -> Path:
-        return self.path / name
-
-    def provenance(self) -> str:
-        """One sentence: which command made these results, when, where and how long it took."""
-        s = self.summary
-        m = s["machine"]
-        commit = (s["package"].get("commit") or "unknown")[:10]
-        minutes = s["wall_seconds"] / 60
-        took = f"{minutes:.1f} min" if minutes >= 1 else f"{s['wall_seconds']:.0f} s"
-        return (f"Stored results of `{s['command']}`, run on {s['date'][:10]} at package commit {commit} "
-                f"({m['cores']} cores, Python {m['python']}, torch {m['torch']}; {took}).")
-
     def verify(self) -> list:
-        """Recompute part of these results (the study's ``verify``) and compare."""
+        """Recompute part of these results (the study's ``verify``) and compare; digests first.
+
+        Returns the list of :class:`Check`; the first is always the integrity
+        of the stored files (their SHA-256 against ``summary.json``).
+        """
         spec = get_study(self.name)
         if spec.verify is None:
             raise RuntimeError(f"study {self.name!r} has no verify function")
-        return spec.verify(self)
+        problems = self.integrity_problems()
+        integrity = Check(f"{self.name}: stored files against their SHA-256 digests"
+                          + (f" ({'; '.join(problems)})" if problems else ""), len(problems), 0)
+        return [integrity, *spec.verify(self)]
+
+    def verified(self) -> str:
+        """Verify, and raise :class:`StaleResults` unless every check agrees; else say what was checked.
+
+        A chapter calls this, so that a stored study that no longer agrees
+        with the package stops the build (under ``-W`` and nbval) instead of
+        showing the reader a failed check.
+        """
+        checks = self.verify()
+        failed = [str(c) for c in checks if not c.ok]
+        if failed:
+            raise StaleResults(f"the stored study {self.name} does not agree with the package now; run "
+                               f"`python -m cartpole_course.experiments {self.name} --full`:\n  "
+                               + "\n  ".join(failed))
+        kinds = [c.kind for c in checks[1:]]
+        parts = [f"{kinds.count(k)} {word}" for k, word in (("exact", "exactly"), ("close", "within tolerance"),
+                                                              ("bounds", "within bounds")) if kinds.count(k)]
+        return (f"{self.name}: the stored files match their digests, and {len(kinds)} recomputed "
+                f"check{'s' if len(kinds) != 1 else ''} agree ({', '.join(parts)}).")
 
 
 def load_results(name: str, root=None) -> StoredStudy:
-    """The stored full-size results of study ``name`` (``results/NAME``)."""
-    return StoredStudy(Path(root or RESULTS) / name)
+    """The stored full-size results of study ``name`` (see :func:`cartpole_course._results.results_root`)."""
+    if name not in _REGISTRY:
+        check_study_name(name)
+    return StoredStudy(results_root(root) / name)

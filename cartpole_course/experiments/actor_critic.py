@@ -179,14 +179,28 @@ def _verify(stored, epochs=2) -> list:
         cfg = config_for(name, budget)
         again = train(cfg, seed=0, epochs=epochs)
         runs = stored_runs(stored, name)
-        for field in ("mean_depth", "start_reward_to_go", "value_grad_norm"):
-            checks.append(Check(f"{name}, seed 0, first {epochs} epochs: {field}",
-                                runs["curves"][field][0, :epochs], again.curves()[field].astype(np.float32)))
+        curves = again.curves()
+        for field in ("mean_depth", "start_reward_to_go"):
+            checks.append(Check.close(
+                f"{name}, seed 0, first {epochs} epochs: {field}", runs["curves"][field][0, :epochs],
+                curves[field].astype(np.float32), rtol=1e-5,
+                why="float32 means over the epoch's rollouts; one rollout ending a step earlier or later moves "
+                    "the mean by > 1e-5 of it, so this is exact on the rollouts' lengths and allows only the "
+                    "summation's rounding (measured 0 under ATEN_CPU_CAPABILITY=default)"))
+        checks.append(Check.close(
+            f"{name}, seed 0, first {epochs} epochs: value_grad_norm", runs["curves"]["value_grad_norm"][0, :epochs],
+            curves["value_grad_norm"].astype(np.float32), rtol=1e-4,
+            why="the norm of a float32 gradient summed over ~10^5 steps: torch's kernels sum in another order on "
+                "another CPU (AVX-512, AVX2 or scalar), so the last bits differ; measured 8.6e-7 relative after 2 "
+                "epochs under the foreign-CPU mode, and 1e-4 leaves 100x for other CPUs"))
     name = names[-1]
     runs = stored_runs(stored, name)
     tested = test_policies(runs["policies"][:1], config_for(name, budget), 5, budget.test_steps)
-    checks.append(Check(f"{name}: stored policy of seed 0, first 5 test episodes",
-                        runs["test"]["returns"][0, :5], tested["returns"][0].astype(np.float32)))
+    checks.append(Check.close(
+        f"{name}: stored policy of seed 0, first 5 test episodes", runs["test"]["returns"][0, :5],
+        tested["returns"][0].astype(np.float32), rtol=1e-4,
+        why="float32 sums of up to 1000 shaped rewards (rounding ~1e-5 relative); a test episode that ended "
+            "at another step would differ by far more"))
     return checks
 
 

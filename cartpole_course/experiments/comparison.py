@@ -90,9 +90,17 @@ def _verify_learning(stored):
     task = QuadraticTask()
     n = int(a["identify_steps"][0])
     ident = identify_and_design(task, n, np.random.default_rng((0, 5)))[0]
-    return [Check("random search, seed 0, first 3 iterations", a["random_search_gains"][0, :4], rs.gains[0]),
-            Check("linear REINFORCE, seed 0, first 3 iterations", a["linear_reinforce_gains"][0, :4], lr.gains[0]),
-            Check(f"certainty equivalence, seed 0, {n} steps", a["identify_gains"][0, 0], ident)]
+    why_learn = ("float64 gains after 3 steps of a gradient estimate from seeded rollouts of 200 steps; "
+                 "rounding (~1e-15) grows with the rollouts' conditioning to ~1e-12; 1e-8 relative allows "
+                 "that and catches any other change")
+    return [Check.close("random search, seed 0, first 3 iterations", a["random_search_gains"][0, :4], rs.gains[0],
+                        rtol=1e-8, atol=1e-12, why=why_learn),
+            Check.close("linear REINFORCE, seed 0, first 3 iterations", a["linear_reinforce_gains"][0, :4],
+                        lr.gains[0], rtol=1e-8, atol=1e-12, why=why_learn),
+            Check.close(f"certainty equivalence, seed 0, {n} steps", a["identify_gains"][0, 0], ident,
+                        rtol=1e-9, atol=1e-12,
+                        why="least squares on the logged steps, then a Riccati solve (LAPACK): both well "
+                            "conditioned here; measured 2.8e-13 relative under the foreign-CPU mode")]
 
 
 @study("lqr_learning", book=Budget(seeds=2, episodes=20, extra={"identify_steps": [100, 1000]}),
@@ -154,10 +162,10 @@ def _verify_arena_tree(stored):
 
     args, options = _arena_tree_args(stored.budget)
     tree = LQRTree.load(stored.file("tree.npz"))
+    from .lqr_trees import tree_prefix_checks
+
     again = build_tree(*args, **{**options, "max_rounds": 2})
-    n = again.n_nodes
-    return [Check(f"rebuilt tree, first 2 rounds: node array {name}", getattr(tree, name)[:n], getattr(again, name))
-            for name in ("x", "u", "K", "S", "next")]
+    return tree_prefix_checks(tree, again)
 
 
 @study("lqr_tree_arena", book=Budget(seeds=1, extra={"build": {"max_rounds": 3}}),
@@ -232,9 +240,17 @@ def _verify_arena(stored):
     checks = []
     for c in contestants:
         again = _store(run(c, trial))
-        for arr in ("lengths", "success", "peak_force"):
+        for arr in ("lengths", "success"):
             checks.append(Check(f"{c.name}: first {VERIFY_EPISODES} balance episodes, {arr}",
-                                a[f"{key(c.name)}__{arr}"][:, :VERIFY_EPISODES], again[arr]))
+                                a[f"{key(c.name)}__{arr}"][:, :VERIFY_EPISODES], again[arr],
+                                why="episode lengths and success of fixed controllers from seeded starts: a "
+                                    "length changes only if a state comes within rounding of the track's or "
+                                    "the angle's limit, or a greedy action's two values within rounding"))
+        checks.append(Check.close(f"{c.name}: first {VERIFY_EPISODES} balance episodes, peak_force",
+                                  a[f"{key(c.name)}__peak_force"][:, :VERIFY_EPISODES], again["peak_force"],
+                                  rtol=1e-5, atol=1e-6,
+                                  why="the largest |F| of each episode: float64 feedback (or float32 networks, "
+                                      "~1e-7), and OSQP's MPC solution to its tolerance"))
     return checks
 
 

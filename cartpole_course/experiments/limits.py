@@ -81,10 +81,17 @@ def _verify(stored):
     edge = int(np.argmin(a["line_success"])) if not a["line_success"].all() else len(a["line_success"])
     near = [i for i in (edge - 1, edge) if 0 <= i < len(a["line_theta"])]
     line = np.array([mpc_line_state(a["line_theta"][i]) for i in near])
-    return [Check(f"the map's row theta = {a['theta'][mid]:g} rad: success", a["success"][mid], row.success[0]),
-            Check(f"the map's row theta = {a['theta'][mid]:g} rad: final states", a["final_states"][mid],
-                  row.final_states[0]),
-            Check("the line's two states at its edge", a["line_success"][near], line)]
+    return [Check(f"the map's row theta = {a['theta'][mid]:g} rad: success", a["success"][mid], row.success[0],
+                  why="a discrete outcome of a stable closed loop: each start of this row ends either held "
+                      "inside the tolerance box or outside the window, far from its edge"),
+            Check.close(f"the map's row theta = {a['theta'][mid]:g} rad: final states", a["final_states"][mid],
+                        row.final_states[0], atol=1e-5,
+                        why="OSQP solves each step's QP to its own tolerance (1e-5 scale), and its iterates' last "
+                            "bits depend on the BLAS; the closed loop is stable, so the differences contract "
+                            "(measured 1.5e-7 under the foreign-CPU mode)"),
+            Check("the line's two states at its edge", a["line_success"][near], line,
+                  why="success or failure of the two states that bracket the edge, stored as booleans; they are "
+                      "a line step (0.0005 rad) apart, far wider than the solver's tolerance")]
 
 
 @study("limits_mpc", chapter="ch-limits", verify=_verify,

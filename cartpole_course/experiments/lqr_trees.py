@@ -167,6 +167,20 @@ def _converges(policy, states, steps, params=PARAMS, tol=(0.1, 0.1, 0.05, 0.1), 
     return ~roll.left_track & np.all(np.abs(tail) <= np.asarray(tol), axis=(0, -1))
 
 
+def tree_prefix_checks(stored_tree, rebuilt) -> list:
+    """A rebuilt tree's first rounds against the stored tree's first nodes: floats within a tolerance, links exactly."""
+    n = rebuilt.n_nodes
+    why = ("TVLQR's Riccati equations integrated backwards along each branch in float64 (gains of condition "
+           "~1e5): BLAS kernels of other CPUs change the last bits; measured at most 3e-8 relative under the "
+           "foreign-CPU mode, against 1e-6 allowed")
+    checks = [Check.close(f"rebuilt tree, first rounds: node array {name}", getattr(stored_tree, name)[:n],
+                          getattr(rebuilt, name), rtol=1e-6, atol=1e-9, why=why) for name in ("x", "u", "K", "S")]
+    checks.append(Check("rebuilt tree, first rounds: each node's parent (next)", stored_tree.next[:n], rebuilt.next,
+                        why="the links are integers, decided by whether sampled starts fail; a start would have "
+                            "to lie within rounding of a funnel's edge to flip one"))
+    return checks
+
+
 def _verify(stored):
     cfg = stored.summary["config"]
     tree = LQRTree.load(stored.file("tree.npz"))
@@ -174,20 +188,22 @@ def _verify(stored):
     # the first 2 rounds, without the final passes (they change only the levels rho, not compared here)
     again = build_tree(PARAMS, FORCE_LIMIT, REGION, cfg["seed"], **{**cfg["build"], "max_rounds": 2, "final_rounds": 0})
     n = again.n_nodes
-    for name in ("x", "u", "K", "S", "next"):
-        checks.append(Check(f"rebuilt tree, first 2 rounds: node array {name}", getattr(tree, name)[:n],
-                            getattr(again, name)))
+    checks += tree_prefix_checks(tree, again)
     n_grid, row = cfg["grid"], cfg["grid"] // 4
     th, om = grid(n_grid)
     b = basin_of_attraction(tree.policy, th[row:row + 1], om, PARAMS, steps=500, force_limit=FORCE_LIMIT)
-    checks.append(Check(f"tree basin, 500 steps, theta row {row}", stored.arrays("basins")["tree_500"][row],
-                        b.success[0]))
+    checks.append(Check.within(
+        f"tree basin, 500 steps, theta row {row}: share of the stored outcomes recomputed",
+        float(np.mean(stored.arrays("basins")["tree_500"][row] == b.success[0])), 0.95, 1.0,
+        why="a basin's edge is chaotic: a start next to it can go either way after a last-bit difference; "
+            "at most 5 of 101 starts of a row may change"))
     n_v = cfg["variant_grid"]
     th, om = variant_grid(n_v, "deg")
     pts, gains = variant_controllers()["near"]
     angle, _ = variant_steps(pts, gains, th[n_v // 3:n_v // 3 + 1], om)
-    checks.append(Check(f"report 003 variant, deg/s reading, theta row {n_v // 3}",
-                        stored.arrays("variant")["deg_near_angle"][n_v // 3], angle[0]))
+    checks.append(Check.close(f"report 003 variant, deg/s reading, theta row {n_v // 3}",
+                              stored.arrays("variant")["deg_near_angle"][n_v // 3], angle[0], rtol=1e-6, atol=1e-9,
+                              why="short linear-feedback rollouts in float64; rounding ~1e-15 grows little"))
     return checks
 
 
@@ -309,8 +325,13 @@ def _verify_energy(stored):
     n, steps, om, key = energy_rungs(stored.budget)[0]
     upper, lower, _ = _on_grid(_energy_run(n, steps, om), stored.summary["config"]["grid"])
     a = stored.arrays("energy")
-    return [Check(f"energy DP {n} x {n}, {steps} steps: upper bound on the grid", a[f"upper_{key}"], upper),
-            Check(f"energy DP {n} x {n}, {steps} steps: lower bound on the grid", a[f"lower_{key}"], lower)]
+    why = ("a dynamic program of maxima and minima over an interpolant: max/min are exact, and the interpolation's "
+           "rounding (~1e-15 per step) adds up over the steps; 1e-9 relative is far below the bounds' own "
+           "grid error")
+    return [Check.close(f"energy DP {n} x {n}, {steps} steps: upper bound on the grid", a[f"upper_{key}"], upper,
+                        rtol=1e-9, atol=1e-12, why=why),
+            Check.close(f"energy DP {n} x {n}, {steps} steps: lower bound on the grid", a[f"lower_{key}"], lower,
+                        rtol=1e-9, atol=1e-12, why=why)]
 
 
 @study("energy_reach", chapter="ch-lqr-trees", verify=_verify_energy,

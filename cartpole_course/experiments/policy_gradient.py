@@ -37,7 +37,7 @@ from ..rl.batched import train_batched as train_reinforce_batched
 from ..rl.one_step_ac import OneStepACConfig, train as train_ac
 from ..rl.reinforce_baseline import ReinforceBaselineConfig, gradient_samples, train as train_rb
 from ..rl.stats import moving_average
-from ._study import Budget, Check, study
+from ._study import PREFIX_WHY, Budget, Check, study
 
 __all__ = ["SPECS", "SMOOTH", "THRESHOLDS", "first_reach", "pg_config", "stored_pg", "summarise_curve"]
 
@@ -184,11 +184,14 @@ def _verify(stored, episodes=15) -> list:
     again = _train(agent, cfg, [0])
     runs = stored_pg(stored, name)
     checks = [Check(f"{name}, seed 0, first {episodes} training episodes", runs["returns"][0, :episodes],
-                    again.episode_returns[0].astype(np.float32))]
+                    again.episode_returns[0].astype(np.float32), why=PREFIX_WHY)]
     env_id = stored.summary["config"]["configs"][name]["env_id"]
     test = evaluate_policies(runs["policies"][:1], 5, TEST_SEED, env_id=env_id).returns[0]
     checks.append(Check(f"{name}: stored final policy of seed 0, first 5 test episodes", runs["test_returns"][0, :5],
-                        test.astype(np.float32)))
+                        test.astype(np.float32),
+                        why="a stored network's test episodes from seeded starts and draws: returns of +1 (or -1) "
+                            "a step, so an episode differs only if an action flips, which needs a draw within "
+                            "~1e-7 of its threshold"))
     return checks
 
 

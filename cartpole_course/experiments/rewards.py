@@ -34,7 +34,7 @@ import numpy as np
 from ..rl import TEST_SEED, ReinforceConfig, evaluate_policies, load_policies, save_policies, train
 from ..rl.analysis import checkpoints_reached, concat_results, fit_sine, train_many, turning_points
 from ..rl.stats import moving_average
-from ._study import Budget, Check, jsonable, study
+from ._study import PREFIX_WHY, Budget, Check, jsonable, study
 
 __all__ = ["C_BIASED", "LEARN_WINDOW", "SPECS", "SWEEP", "RewardRuns", "X_BINS", "best_run", "pick_slider",
            "run_studies", "slider", "summarise"]
@@ -253,9 +253,15 @@ def _verify(name):
         policy = load_policies(stored.file("policies.pt"), key)[0]
         test = evaluate_policies([policy], 3, TEST_SEED, reward=reward, reward_kwargs=kwargs,
                                  max_episode_steps=budget.test_steps).returns[0]
-        return [Check(f"{name} {label}, seed 0, first {n} training returns", a["episode_returns"][0, :n],
-                      again.episode_returns),
-                Check(f"{name} {key}: stored policy of run 0, first 3 test returns", a["test_returns"][0, :3], test)]
+        return [Check.close(f"{name} {label}, seed 0, first {n} training returns", a["episode_returns"][0, :n],
+                            again.episode_returns, rtol=1e-5, atol=1e-6,
+                            why="sums of float32 shaped rewards over the first episodes of a seeded run: an "
+                                "episode of another length would differ by a whole step's reward; rounding only "
+                                "by ~1e-6 relative. " + PREFIX_WHY),
+                Check.close(f"{name} {key}: stored policy of run 0, first 3 test returns", a["test_returns"][0, :3],
+                            test, rtol=1e-5, atol=1e-6,
+                            why="float32 sums of a stored policy's rewards over its test episodes (rounding "
+                                "~1e-6); an episode of another length would differ by far more")]
 
     return verify
 

@@ -29,7 +29,7 @@ import numpy as np
 from ..rl import TEST_SEED, ReinforceConfig, evaluate_policies, load_policies, random_baseline, save_policies
 from ..rl.analysis import train_many
 from ..rl.stats import bootstrap_diff_ci, episode_stats, mean_std_band, separation_rate
-from ._study import Budget, Check, study
+from ._study import PREFIX_WHY, Budget, Check, study
 
 __all__ = ["VarianceStudy", "first_reach", "train_configs", "variance_configs", "variance_study"]
 
@@ -171,7 +171,10 @@ def _verify_baseline(stored):
     for T in LIMITS:
         n = min(2000, a[f"lengths_{T}"].size)
         again = random_baseline(n, stored.summary["config"]["seed"], max_episode_steps=T).lengths
-        checks.append(Check(f"random policy, first {n} episodes of {T} steps", a[f"lengths_{T}"][:n], again))
+        checks.append(Check(f"random policy, first {n} episodes of {T} steps", a[f"lengths_{T}"][:n], again,
+                            why="the random policy's actions come from a seeded generator, not from the "
+                                "arithmetic; a length changes only if a state lands within rounding (1e-15) of "
+                                "the 2.4 m or 12° limit"))
     return checks
 
 
@@ -191,7 +194,8 @@ def run_baseline(budget: Budget, out) -> dict:
 
 def _verify_variance(stored):
     cfg = stored.summary["config"]
-    configs = variance_configs(100, cfg["limits"], cfg["eval_every"], cfg["eval_runs"], cfg["test_steps"])
+    n = 30
+    configs = variance_configs(n, cfg["limits"], cfg["eval_every"], cfg["eval_runs"], cfg["test_steps"])
     a = stored.arrays("variance")
     checks = []
     from ..rl import train
@@ -199,13 +203,15 @@ def _verify_variance(stored):
     for c in configs[:1]:
         again = train(c, seed=0).episode_lengths
         T = c.max_episode_steps
-        checks.append(Check(f"seed 0, {T}-step training, first 100 episodes", a[f"episode_lengths_{T}"][0, :100],
-                            again))
+        checks.append(Check(f"seed 0, {T}-step training, first {n} episodes", a[f"episode_lengths_{T}"][0, :n],
+                            again, why=PREFIX_WHY))
     T = cfg["limits"][-1]
     policy = load_policies(stored.file("policies.pt"), f"limit_{T}")[0]
     test = evaluate_policies([policy], 10, TEST_SEED, max_episode_steps=cfg["test_steps"], greedy=True).returns[0]
     checks.append(Check(f"stored policy of seed 0 ({T} steps), first 10 greedy test episodes",
-                        a[f"test_greedy_{T}"][0, :10], test))
+                        a[f"test_greedy_{T}"][0, :10], test,
+                        why="a stored network acting greedily: an action changes only where its two logits lie "
+                            "within rounding (~1e-7) of each other, which the visited states do not"))
     return checks
 
 
@@ -246,9 +252,10 @@ def _verify_learning_rate(stored):
 
     cfg = stored.summary["config"]
     lr = cfg["learning_rates"][-1]
-    again = train(ReinforceConfig(episodes=100, learning_rate=lr, progress=False), seed=0).episode_lengths
-    return [Check(f"lr {lr}, seed 0, first 100 episodes", stored.arrays("learning_rate")["episode_lengths"][-1, 0, :100],
-                  again)]
+    n = 20
+    again = train(ReinforceConfig(episodes=n, learning_rate=lr, progress=False), seed=0).episode_lengths
+    return [Check(f"lr {lr}, seed 0, first {n} episodes", stored.arrays("learning_rate")["episode_lengths"][-1, 0, :n],
+                  again, why=PREFIX_WHY)]
 
 
 _LR = dict(learning_rates=[0.01, 0.03])

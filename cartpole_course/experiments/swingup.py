@@ -41,8 +41,29 @@ def run_variant(change: dict, n_macros: int):
     return search.swing_up(state0, n_macros, params, gains, **kwargs)
 
 
+def decision_margin(decision) -> float:
+    """How far a search decision's best value lies above the best of another first macro with a lower value.
+
+    First macros whose best sequence ties the winner *exactly* are not counted: they reach the same value
+    through the same saturated forces, so the tie (lowest index wins) holds on any CPU. A margin far above
+    rounding (~1e-15) means the decision cannot change on another machine.
+    """
+    m = decision.values.shape[0]
+    per_first = decision.values.reshape(m, -1).max(axis=1)
+    lower = per_first[per_first < decision.best_value]
+    return float(decision.best_value - lower.max()) if lower.size else float("inf")
+
+
+def _first_margins(change: dict, states) -> float:
+    """The smallest :func:`decision_margin` of the decisions taken at ``states`` (the starts of the macros)."""
+    params = CartPoleParams.blog()
+    gains = search.reference_gains(params, coordinates=change.get("coordinates", "blog"))
+    kwargs = {k: v for k, v in change.items() if k in ("reward_at", "depth")}
+    return min(decision_margin(search.forward_search(s, params, gains, **kwargs)) for s in states)
+
+
 def _verify(stored):
-    """The first decisions of two variants, recomputed, equal the stored runs' start exactly
+    """The first decisions of two variants, recomputed, against the stored runs' start
     (three of the depth-3 search, one of the perturbed start: a depth-4 decision costs seconds)."""
     arrays = stored.arrays("variants")
     labels = stored.summary["config"]["variants"]
@@ -50,9 +71,18 @@ def _verify(stored):
     for label, n in (("depth 3 (1,728 sequences)", 3), ("start at θ = π + 0.01", 1)):
         i = labels.index(label)
         again = run_variant(VARIANTS[label], n)
-        checks.append(Check(f"{label}: the first {n} macros", arrays[f"macros_{i}"][:n], again.macro_indices))
-        checks.append(Check(f"{label}: the states of the first {n} s", arrays[f"states_{i}"][:len(again.states)],
-                            again.states))
+        margin = _first_margins(VARIANTS[label], again.states[::search.MACRO_STEPS][:n])
+        checks.append(Check.within(f"{label}: the first {n} decisions' smallest margin (reward)", margin, 1e-9,
+                                   np.inf, why="a decision is an argmax over sequences: it is the same on any CPU "
+                                               "only if its best value beats every other first macro's by far "
+                                               "more than rounding (~1e-15)"))
+        checks.append(Check(f"{label}: the first {n} macros", arrays[f"macros_{i}"][:n], again.macro_indices,
+                            why="each of these decisions wins by the margin checked just above"))
+        checks.append(Check.close(f"{label}: the states of the first {n} s", arrays[f"states_{i}"][:len(again.states)],
+                                  again.states, rtol=1e-9, atol=1e-9,
+                                  why="float64 Euler steps under linear feedback for a few seconds: rounding "
+                                      "(~1e-16) grows with the unstable pole (~e^(3t)) to ~1e-13 (measured 1.3e-15 "
+                                      "under the foreign-CPU mode)"))
     return checks
 
 

@@ -116,13 +116,21 @@ def one_evaluator_test(policies, env_id, episodes):
     return evaluate_policies(policies, episodes, TEST_SEED, env_id=env_id, greedy=True).returns
 
 
+#: Why the SARSA studies' verifies compare exactly (see experiments.Check).
+SARSA_WHY = ("linear SARSA in float64 with greedy (or seeded epsilon-greedy) actions: a greedy action changes "
+             "only where two action values lie within rounding (~1e-15) of each other without being exactly "
+             "equal; exact ties (weights still at their start value) are equal on any CPU, and the first "
+             "episodes compared here are far from near-ties (measured equal under the foreign-CPU mode)")
+
+
 # -------------------------------------------------------- Figures 10.1-10.3
 def _verify_mountain_car(stored):
     lengths = stored.arrays("mountain_car")["lengths"]  # rows: alpha 0.1, 0.2, 0.5 (n = 1), then n = 8
     checks = []
     for row, (n, alpha) in ((2, (1, 0.5)), (3, (8, 0.3))):
         again = train_sarsa(SarsaConfig(n=n, alpha=alpha, episodes=10, seed=1)).episode_lengths
-        checks.append(Check(f"n={n}, alpha={alpha}/8, seed 1, first 10 episodes", lengths[row, 1, :10], again))
+        checks.append(Check(f"n={n}, alpha={alpha}/8, seed 1, first 10 episodes", lengths[row, 1, :10], again,
+                            why=SARSA_WHY))
     return checks
 
 
@@ -158,7 +166,7 @@ def _verify_sweep(stored):
     again = train_sarsa(SarsaConfig(n=n, alpha=alpha, episodes=cfg["episodes"], seed=0, max_episode_steps=SWEEP_CAP))
     row = list(cfg["alphas"]).index(str(n))
     return [Check(f"n={n}, alpha={alpha}/8, seed 0: mean steps over {cfg['episodes']} episodes",
-                  stored.arrays("sweep")["run_means"][row, i, 0], again.episode_lengths.mean())]
+                  stored.arrays("sweep")["run_means"][row, i, 0], again.episode_lengths.mean(), why=SARSA_WHY)]
 
 
 @study("sarsa_sweep", book=Budget(seeds=4, episodes=50), full=Budget(seeds=100, episodes=50), chapter=CHAPTER,
@@ -204,7 +212,8 @@ def cap_configs(seeds, episodes) -> dict:
 def _verify_cap(stored):
     a = stored.arrays("cap")
     again = train_sarsa(SarsaConfig(n=1, alpha=0.5, episodes=20, seed=0, max_episode_steps=200, truncation="terminal"))
-    return [Check("cap 200 as terminal, seed 0, first 20 episodes", a["lengths"][2, 0, :20], again.episode_lengths)]
+    return [Check("cap 200 as terminal, seed 0, first 20 episodes", a["lengths"][2, 0, :20], again.episode_lengths,
+                  why=SARSA_WHY)]
 
 
 @study("sarsa_cap", book=Budget(seeds=4, episodes=100, test_episodes=20),
@@ -277,10 +286,10 @@ def _verify_solve(stored):
         every = cfg["every"]
         result = train_sarsa(solve_configs(env_id, [0], every, every)[0])
         checks.append(Check(f"{env_id}, seed 0, first {every} training returns", a["returns"][0, :every],
-                            result.episode_returns))
+                            result.episode_returns, why=SARSA_WHY))
         test = one_evaluator_test([checkpoint_policies(result)[every]], env_id, 5)[0]
         checks.append(Check(f"{env_id}, seed 0, greedy test after {every} episodes by evaluate_policies, first 5 "
-                            f"test episodes", a["tests"][0, 0, :5], test))
+                            f"test episodes", a["tests"][0, 0, :5], test, why=SARSA_WHY))
     return checks
 
 
@@ -327,7 +336,7 @@ def final_policy_check(stored, env_id, episodes=5) -> Check:
     policy = load_sarsa_policies(stored.file(f"{name}_policies.npz"))[0]
     again = one_evaluator_test([policy], env_id, episodes)[0]
     return Check(f"{env_id}, seed 0's stored final policy, first {episodes} test episodes",
-                 stored.arrays(name)["tests"][0, -1, :episodes], again)
+                 stored.arrays(name)["tests"][0, -1, :episodes], again, why=SARSA_WHY)
 
 
 def _verify_variant(stored, changes, label):
@@ -335,7 +344,7 @@ def _verify_variant(stored, changes, label):
     a = stored.arrays("cartpole")
     result = train_sarsa(solve_configs("CartPole-v1", [0], every, every, **changes)[0])
     return [Check(f"CartPole-v1 {label}, seed 0, first {every} training returns", a["returns"][0, :every],
-                  result.episode_returns),
+                  result.episode_returns, why=SARSA_WHY),
             final_policy_check(stored, "CartPole-v1")]
 
 

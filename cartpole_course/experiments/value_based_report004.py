@@ -37,7 +37,7 @@ import numpy as np
 
 from ..rl import SarsaConfig, epsilon_greedy, nstep_return, train_sarsa, train_sarsa_batched
 from ._study import Budget, Check, study
-from .value_based import SOLVE
+from .value_based import SARSA_WHY, SOLVE
 
 __all__ = ["FAILURE", "HYPOTHESES", "hypothesis_config", "train_neural"]
 
@@ -165,7 +165,7 @@ def _verify(stored):
     again = train_sarsa(cfg).episode_returns
     row = stored.summary["config"]["rows"].index("MountainCar-v0/alpha_decay")
     return [Check("MountainCar-v0, step size x 0.95 per step, seed 0, first 10 training returns",
-                  a["returns"][row, 0, :10], again)]
+                  a["returns"][row, 0, :10], again, why=SARSA_WHY)]
 
 
 @study("sarsa_report004", book=Budget(seeds=2, episodes=30, extra={"neural_seeds": 1, "neural_episodes": 10}),
