@@ -1,6 +1,7 @@
 """The checkers of chapter 6 pass a correct answer, fail a wrong one helpfully, and spot a stub."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -118,7 +119,7 @@ def tuned_energy_gains_aggressive():
 
 
 def swing_up_time_twelve(extra_reference):
-    return swingup_checks.SWING_UP_CASE["twelve"]
+    return swingup_checks.reference_swing_up_time(None)
 
 
 def swing_up_time_unwrapped(extra_reference):
@@ -126,7 +127,7 @@ def swing_up_time_unwrapped(extra_reference):
 
 
 def swing_up_time_first_pass(extra_reference):
-    return swingup_checks.SWING_UP_CASE["expected"] - 3.0
+    return swingup_checks.reference_swing_up_time(extra_reference) - 3.0
 
 
 def collocated_ok(states, u, params):
@@ -157,7 +158,7 @@ CASES = [
      [(tuned_energy_gains_default, "from the centre"), (tuned_energy_gains_aggressive, "too slow or unstable")]),
     ("swing_up_time", "6.5", swing_up_time_ok,
      [(swing_up_time_twelve, "12 references alone"), (swing_up_time_unwrapped, "wrap the angle"),
-      (swing_up_time_first_pass, "expected: 19.92")]),
+      (swing_up_time_first_pass, "expected: 13.18")]),
 ]
 
 
@@ -197,5 +198,34 @@ def test_affine_gain_checker_reports_the_blog_gain(capsys):
 def test_the_twelve_reference_time_quoted_by_the_checker():
     params = CartPoleParams.blog()
     run = search.swing_up(np.array([0.0, 0.0, np.pi, 0.0]), 25, params, search.reference_gains(params))
-    assert _time_upright(run.times, run.states[:, 2]) == pytest.approx(swingup_checks.SWING_UP_CASE["twelve"],
+    assert _time_upright(run.times, run.states[:, 2]) == pytest.approx(swingup_checks.reference_swing_up_time(None),
                                                                        abs=1e-9)
+
+
+def test_the_exercise_quotes_the_times_computed_now():
+    """Exercise 6.5's text quotes 16.72 s (12 references) and 13.18 s (the checker's 13): computed here."""
+    text = (Path(__file__).resolve().parents[1] / "exercises" / "swingup.md").read_text(encoding="utf-8")
+    twelve = swingup_checks.reference_swing_up_time(None)
+    thirteen = swingup_checks.reference_swing_up_time(swingup_checks.SWING_UP_CASE["extra_reference"])
+    assert f"{twelve:.2f} s" in text and f"from {thirteen:.2f} s instead of {twelve:.2f} s" in text
+    assert thirteen != twelve
+
+
+@pytest.mark.slow
+def test_the_swing_up_case_is_well_conditioned():
+    """Exercise 6.5's answer is the same on any CPU: every decision of its run wins by far more than rounding,
+    and references moved by 1e-9 give the same run (a near-tie would flip on another machine)."""
+    from cartpole_course.experiments.swingup import decision_margin
+
+    params = CartPoleParams.blog()
+    extra = np.asarray(swingup_checks.SWING_UP_CASE["extra_reference"], dtype=float)
+    refs = np.vstack([search.reference_states(), extra])
+    gains = search.reference_gains(params, refs)
+    run = search.swing_up(np.array([0.0, 0.0, np.pi, 0.0]), 25, params, gains, refs)
+    margins = [decision_margin(search.forward_search(run.states[50 * k], params, gains, refs)) for k in range(25)]
+    assert min(margins) > 1e-9, min(margins)
+    assert 12 in run.macro_indices  # the new controller is chosen
+    refs2 = np.vstack([search.reference_states(), extra + np.array([1e-9, 0.0, 1e-9, -1e-9])])
+    run2 = search.swing_up(np.array([0.0, 0.0, np.pi, 0.0]), 25, params, search.reference_gains(params, refs2), refs2)
+    assert np.array_equal(run2.macro_indices, run.macro_indices)
+    assert _time_upright(run2.times, run2.states[:, 2]) == _time_upright(run.times, run.states[:, 2])

@@ -30,6 +30,7 @@ from ._block import answers
 
 __all__ = ["search_reward", "pole_energy", "affine_gain", "tuned_energy_gains", "swing_up_time",
            "collocated_force"]
+# reference_swing_up_time is public in this module (the tests call it) but not a checker of a notebook
 
 #: The specification of Exercise 6.4 (also printed by the checker).
 ENERGY_SPEC = {
@@ -41,16 +42,43 @@ ENERGY_SPEC = {
     "max_abs_x": 0.3,                    # the cart never further than this from the centre (m)
 }
 
-#: Exercise 6.5: the 13th reference the checker adds, and the time it must give.
+#: Exercise 6.5: the 13th reference the checker adds. The time it must give is computed at check time
+#: (:func:`reference_swing_up_time`), on the student's machine: a search is an argmax, and a near-tie
+#: between two sequences can go either way on another CPU. This case is well conditioned: every decision
+#: of the run wins by at least 5.9e-8 in reward (rounding is ~1e-15), and references moved by 1e-9 give
+#: the same run (tests/test_checks_swingup.py shows both). Other references, such as [0, 0, -pi/4, 0],
+#: decide by near-ties of ~1e-16 and so give different times on different CPUs.
 SWING_UP_CASE = {
-    "extra_reference": (0.0, 0.0, -math.pi / 4, 0.0),
+    "extra_reference": (0.5, 0.0, 0.0, 0.0),
     "n_macros": 25,
     "tol": 0.05,
-    # upright from this time (s) on; measured with cartpole_course.search.swing_up
-    # (tests/test_checks_swingup.py recomputes it through the reference solution)
-    "expected": 19.92,
-    "twelve": 16.72,  # the same measure with the blog's 12 references only
 }
+
+_REFERENCE_TIMES: dict = {}
+
+
+def reference_swing_up_time(extra_reference=None) -> float:
+    """The package's answer to Exercise 6.5 on this machine: the upright-from time (s) of the search swing-up.
+
+    With ``extra_reference`` None, the blog's 12 references alone; else those and the extra one. The
+    time is the first of the final stretch with ``|wrap_angle(theta)| < tol`` up to the end of the run
+    (``inf`` if it does not end upright). Cached per process (a run takes a few seconds).
+    """
+    from .. import search
+
+    key = None if extra_reference is None else tuple(float(v) for v in extra_reference)
+    if key not in _REFERENCE_TIMES:
+        params = CartPoleParams.blog()
+        refs = search.reference_states()
+        if key is not None:
+            refs = np.vstack([refs, np.asarray(key, dtype=float)])
+        gains = reference_gains(params, refs)
+        run = search.swing_up(np.array([0.0, 0.0, math.pi, 0.0]), SWING_UP_CASE["n_macros"], params, gains, refs)
+        upright = np.abs(wrap_angle(run.states[:, 2])) < SWING_UP_CASE["tol"]
+        outside = np.flatnonzero(~upright)
+        _REFERENCE_TIMES[key] = (math.inf if not upright[-1] else
+                                 float(run.times[outside[-1] + 1]) if outside.size else float(run.times[0]))
+    return _REFERENCE_TIMES[key]
 
 _BLOG_RS = np.diag([-5.0, -1.0, -5.0, -1.0])
 
@@ -303,8 +331,15 @@ def swing_up_time(fn) -> None:
         value = float(np.asarray(got, dtype=float).reshape(()))
     except (TypeError, ValueError):
         raise CheckFailed(f"Exercise {ex}: return one number (a time in s), got {got!r}. Hint: {hint}") from None
-    where = "with the extra reference [0, 0, -pi/4, 0]"
-    if math.isclose(value, case["twelve"], abs_tol=1e-9):
+    where = f"with the extra reference {list(case['extra_reference'])}"
+    expected = reference_swing_up_time(case["extra_reference"])  # computed now, on this machine
+    if math.isclose(value, expected, abs_tol=1e-9):
+        twelve = reference_swing_up_time(None)
+        change = ("the same as" if twelve == expected else "faster than" if expected < twelve else "slower than")
+        return passed(ex, f"{where.capitalize()} the pole is upright from {value:.2f} s, {change} "
+                          f"{twelve:.2f} s with the blog's 12.")
+    twelve = reference_swing_up_time(None)
+    if math.isclose(value, twelve, abs_tol=1e-9):
         raise CheckFailed(
             f"Exercise {ex}: the time {where} is not right: {value:.2f} s is the time with the blog's 12 "
             f"references alone. Hint: pass the 13 references and their 13 gains to search.swing_up; "
@@ -316,14 +351,11 @@ def swing_up_time(fn) -> None:
             "Hint: the pole may come up at theta = 2 pi, not 0: wrap the angle with wrap_angle before "
             "comparing it with the tolerance."
         )
-    if not math.isclose(value, case["expected"], abs_tol=1e-9):
-        raise CheckFailed(
-            f"Exercise {ex}: the time {where} is not right.\n  expected: {case['expected']:.2f} s\n"
-            f"  got:      {value:.2f} s\nHint: {hint} (The time is that of the first state of the final "
-            "upright stretch, not the first time the pole passes upright.)"
-        )
-    passed(ex, f"With the extra reference [0, 0, -pi/4, 0] the pole is upright from {value:.2f} s, "
-               f"against {case['twelve']:.2f} s with the blog's 12: this new controller makes it slower.")
+    raise CheckFailed(
+        f"Exercise {ex}: the time {where} is not right.\n  expected: {expected:.2f} s\n"
+        f"  got:      {value:.2f} s\nHint: {hint} (The time is that of the first state of the final "
+        "upright stretch, not the first time the pole passes upright.)"
+    )
 
 
 # --------------------------------------------------------------------- 6.6
