@@ -33,6 +33,8 @@ _LAZY = {
                      "riccati_step", "upright_discrete_system"], "lqr"),
     **dict.fromkeys(["overshoot", "peak_force", "settling_step", "upright_time"], "metrics"),
     **dict.fromkeys(["animate_cartpole", "plot_forces", "plot_states", "save_gif", "show_animation"], "plotting"),
+    # the stored studies, read through the low layer (numpy only), not through the studies themselves
+    "load_results": "_results",
 }
 
 
@@ -68,4 +70,6 @@ __all__ = [
     "simulate", "Rollout", "linear_policy", "LinearPolicy", "wrap_angle",
     "settling_step", "upright_time", "overshoot", "peak_force",
     "plot_states", "plot_forces", "animate_cartpole", "save_gif", "show_animation",
+    # stored results
+    "load_results",
 ]

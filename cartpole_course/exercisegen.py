@@ -57,7 +57,7 @@ __all__ = [
     "ExerciseSourceError", "SolutionBlock", "find_blocks", "make_student",
     "make_solution", "stub_messages", "solution_lines", "read_source",
     "execute_notebook", "execute_many", "default_jobs", "kernel_env", "generate", "is_edited",
-    "reset_students", "handout", "ExerciseCell", "exercise_cells", "TOOL_MODULES", "main",
+    "reset_students", "handout", "HANDOUT_RESULTS", "ExerciseCell", "exercise_cells", "TOOL_MODULES", "main",
 ]
 
 _MARKER = re.compile(r"^(?P<indent>[ \t]*)#\s*(?P<kind>BEGIN|END)\s+SOLUTION\b(?P<rest>.*)$",
@@ -579,15 +579,57 @@ learning*, and the course's package `cartpole_course`, which the check cells use
 
 Open a notebook in `student/`, replace each `raise NotImplementedError(...)` by your
 code and run the check cell under it. Hand the notebooks back as they are.
+
+`results/` holds the few stored runs that some exercises and checks read (the
+LQR tree of the LQR-trees chapter, two SARSA studies); leave it next to
+`cartpole_course/`.
 """
 
+#: The stored studies that the exercises and their checkers read (``load_results``), each with the
+#: files of it that they read. ``make handout`` copies these, and each study's ``summary.json``, into
+#: ``<handout>/results/``; nothing else of ``results/``. tests/test_handout.py fails when an exercise
+#: or a checker reads a study or a file that is not listed here.
+HANDOUT_RESULTS = {
+    "lqr_trees": ("tree.npz",),                    # exercise 7.4, checks.predict_tree
+    "sarsa_mountain_car": ("mountain_car.npz",),   # exercise 11.4, checks.read_cost_to_go
+    "sarsa_report004": ("report004.npz",),         # exercise 11.5, checks.diagnose_report004
+}
 
-def handout(src_dir="exercises", out="_build/handout", *, log=print) -> Path:
+
+def _handout_results(results=None) -> list[tuple[Path, str]]:
+    """The stored files of :data:`HANDOUT_RESULTS` in the results folder (``results``, else
+    :func:`cartpole_course._results.results_root`), as ``(file, "study/name")``, after checking that each
+    is there and, where its ``summary.json`` keeps digests, that it is what the study wrote."""
+    from ._results import results_root
+
+    root, out = results_root(results), []
+    for study, files in HANDOUT_RESULTS.items():
+        for name in ("summary.json", *files):
+            src = root / study / name
+            if not src.is_file():
+                raise FileNotFoundError(f"the handout needs {src}, which is not there: run "
+                                        f"`python -m cartpole_course.experiments {study} --full`, or point "
+                                        f"CARTPOLE_COURSE_RESULTS at a folder that holds {study}/{name}")
+            out.append((src, f"{study}/{name}"))
+        summary = json.loads((root / study / "summary.json").read_text(encoding="utf-8"))
+        seal = summary.get("integrity", {}).get("files", {}) if isinstance(summary, dict) else {}
+        for name in files:
+            if name in seal and hashlib.sha256((root / study / name).read_bytes()).hexdigest() != seal[name]:
+                raise ValueError(f"{root / study / name} is not the file that the study {study} wrote (its SHA-256 "
+                                 "differs from the one in its summary.json); the handout would ship a changed "
+                                 f"file: run `python -m cartpole_course.experiments {study} --full` again")
+    return out
+
+
+def handout(src_dir="exercises", out="_build/handout", *, results=None, log=print) -> Path:
     """Write what a teacher gives students into ``out``: fresh student notebooks
-    (never an edited local copy), the package, requirements and a README; no solutions."""
+    (never an edited local copy), the package, the stored studies that the exercises
+    read (:data:`HANDOUT_RESULTS`, from ``results``, else the course's results folder),
+    requirements and a README; no solutions."""
     import shutil
 
     src_dir, out = Path(src_dir), Path(out)
+    stored = _handout_results(results)  # before anything is removed: a failed handout keeps the old one
     if out.exists():
         shutil.rmtree(out)
     (out / "student").mkdir(parents=True)
@@ -601,6 +643,9 @@ def handout(src_dir="exercises", out="_build/handout", *, log=print) -> Path:
                 "content_sha256": _content_sha(student)})
     root = _PACKAGE.parent
     shutil.copytree(_PACKAGE, out / "cartpole_course", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    for src, rel in stored:
+        (out / "results" / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(src, out / "results" / rel)
     for name in ("pyproject.toml", "requirements.txt"):
         if (root / name).exists():
             shutil.copy2(root / name, out / name)
@@ -618,7 +663,8 @@ def main(argv=None) -> int:
     parser.add_argument("--check", action="store_true", help="only validate the markers; write nothing")
     parser.add_argument("--jobs", type=int, default=None, help="solution notebooks to run at once (default 2)")
     parser.add_argument("--handout", metavar="DIR", default=None,
-                        help="write the student notebooks, the package and a README into DIR (no solutions)")
+                        help="write the student notebooks, the package, the stored studies the exercises read "
+                             "and a README into DIR (no solutions)")
     parser.add_argument("--students", action="store_true",
                         help="write only the student notebooks (the book's download links need them)")
     parser.add_argument("--reset", action="store_true",
@@ -626,7 +672,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.handout:
-            handout(args.src_dir, args.handout)
+            try:
+                handout(args.src_dir, args.handout)
+            except (FileNotFoundError, ValueError) as exc:  # a stored study missing or changed, a bad source
+                print(f"exercisegen: error: {exc}", file=sys.stderr)
+                return 1
         elif args.reset:
             reset_students(args.src_dir)
             generate(args.src_dir, execute=not args.no_execute, jobs=args.jobs)

@@ -205,7 +205,7 @@ def prediction_truth(tree: LQRTree | None = None) -> np.ndarray:
     key = "stored" if tree is None else id(tree)
     if key not in _TRUTH:
         if tree is None:
-            from ..experiments import load_results
+            from .._results import load_results
 
             tree = LQRTree.load(load_results("lqr_trees").file("tree.npz"))
         roll = simulate(tree.policy, PREDICTION_STATES, PREDICTION_STEPS, tree.params, force_limit=tree.force_limit)

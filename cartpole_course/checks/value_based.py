@@ -184,7 +184,7 @@ def epsilon_greedy_action(fn) -> None:
 
 # -------------------------------------------------------------------- 11.4
 def _mountain_car_policy(episode: int):
-    from ..experiments import load_results
+    from .._results import load_results
     from ..rl import SarsaConfig, SarsaPolicy
 
     stored = load_results("sarsa_mountain_car")
@@ -232,7 +232,7 @@ DIAGNOSIS = {"A": "alpha_decay", "B": "base", "C": "epsilon"}
 
 def report004_curves() -> dict:
     """The curves of exercise 11.5: label -> mean CartPole training return per episode (stored report 004 study)."""
-    from ..experiments import load_results
+    from .._results import load_results
 
     stored = load_results("sarsa_report004")
     rows, returns = stored.summary["config"]["rows"], stored.arrays("report004")["returns"]
