@@ -145,3 +145,76 @@ def tolerances(tol, name: str = "tol") -> np.ndarray:
     if not np.all(np.isfinite(t)) or np.any(t <= 0):
         raise ValueError(f"{name} must be finite and > 0, got {np.atleast_1d(t).tolist()}")
     return np.broadcast_to(t, (4,)).copy()
+
+
+# --- files (loaders) ------------------------------------------------------------------
+def file_kind(path) -> str:
+    """What the file at ``path`` looks like, in words: "a numpy .npz archive", "text", "a truncated zip", ...
+
+    Reads only the first bytes and, for a zip archive, its table of contents: enough to
+    tell a torch file (``torch.save``: a zip with a ``data.pkl`` entry), a numpy ``.npz``
+    (a zip of ``.npy`` files), a damaged or truncated zip, a ``.npy`` array, a pickle
+    and text apart, for a loader's error message.
+    """
+    import zipfile
+    from pathlib import Path
+
+    path = Path(path)
+    if path.is_dir():
+        return "a directory"
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+    if not head:
+        return "an empty file"
+    if head[:2] == b"PK":
+        try:
+            with zipfile.ZipFile(path) as z:
+                names = z.namelist()
+        except (zipfile.BadZipFile, OSError, EOFError, ValueError):
+            return f"a truncated or damaged zip archive ({path.stat().st_size} bytes)"
+        if any(n.rsplit("/", 1)[-1] == "data.pkl" for n in names):
+            return "a torch file (torch.save)"
+        if names and all(n.endswith(".npy") for n in names):
+            shown = ", ".join(n[:-4] for n in names[:6]) + (", ..." if len(names) > 6 else "")
+            return f"a numpy .npz archive (arrays: {shown})"
+        return f"a zip archive of {len(names)} files, neither numpy's .npz nor torch's"
+    if head.startswith(b"\x93NUMPY"):
+        return "a numpy .npy array (np.save), not an .npz archive"
+    if head[:1] == b"\x80":
+        return "a pickle (or a legacy torch.save file)"
+    try:
+        text = head.decode("utf-8")
+    except UnicodeDecodeError:
+        if b"\x00" not in head[:1024]:
+            return "text"
+        return "binary data of an unknown kind"
+    first = text.strip().splitlines()[0][:40] if text.strip() else ""
+    return f"text (starting {first!r})" if first else "text (blank)"
+
+
+def check_file_kind(path, expected: str, accept: tuple, what: str = "path", error=ValueError) -> str:
+    """Refuse a file whose :func:`file_kind` does not start with one of ``accept``, naming it.
+
+    ``expected`` is the phrase of the message ("a torch state-dict file written by
+    save_policies"); ``accept`` the prefixes of the kinds that may go on to the real
+    reader, which still may fail on a damaged entry. Returns the kind. A missing file
+    is a ``FileNotFoundError``.
+    """
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{what}: no file at {path} (expected {expected})")
+    kind = file_kind(path)
+    if not kind.startswith(tuple(accept)):
+        raise error(f"{what} {path}: expected {expected}, but found {kind}")
+    return kind
+
+
+def positive_int(value, name: str, least: int = 1) -> int:
+    """An integer >= ``least`` (a size, a count), as int: a TypeError for a non-integer, a ValueError below."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer >= {least}, got {value!r} ({type(value).__name__})")
+    if value < least:
+        raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+    return int(value)

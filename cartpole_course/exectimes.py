@@ -43,8 +43,12 @@ def _from_environment(build: Path) -> list[tuple[str, float | None, datetime | N
     path = build / ".doctrees" / "environment.pickle"
     if not path.exists():
         return []
-    with open(path, "rb") as f:
-        env = pickle.load(f)
+    try:
+        with open(path, "rb") as f:
+            env = pickle.load(f)
+    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError, ValueError) as exc:
+        raise ValueError(f"{path}: expected Sphinx's pickled build environment, but found a damaged or foreign "
+                         f"pickle ({type(exc).__name__}: {exc}); delete it and rebuild the book") from None
     rows = []
     for docname, data in sorted(getattr(env, "nb_metadata", {}).items()):
         exec_data = data.get("exec_data")

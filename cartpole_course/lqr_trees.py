@@ -51,7 +51,8 @@ _NODE_FIELDS = ("x", "u", "K", "k", "S", "rho", "next", "ttg", "branch", "entry"
 
 
 class TreeFileError(ValueError):
-    """A tree file that :meth:`LQRTree.load` cannot read (wrong format or version)."""
+    """A tree file that :meth:`LQRTree.load` cannot read: another kind of file, a damaged one, another
+    format version, or arrays that do not fit each other (the message names the file)."""
 
 
 def _wrap(a):
@@ -148,6 +149,9 @@ class LQRTree:
     branch: np.ndarray
     entry: np.ndarray
     info: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        _check_tree(self)
 
     # ------------------------------------------------------------ structure
     @property
@@ -255,23 +259,109 @@ class LQRTree:
 
         Raises
         ------
+        FileNotFoundError
+            If there is no file at ``path``.
         TreeFileError
-            If the file is not a tree file or has another format version.
+            A ``ValueError``: if the file is not a tree file (another kind of file, a
+            damaged or truncated one), has another format version, or holds arrays that
+            do not fit each other; the message names the file, what was expected and
+            what was found.
         """
+        import zipfile
+        import zlib
+
+        from ._validate import check_file_kind
+
         path = Path(path)
+        expected = "an LQR-tree file written by LQRTree.save (a numpy .npz archive)"
+        check_file_kind(path, expected, ("a numpy .npz archive",), what="LQRTree.load: tree file",
+                        error=TreeFileError)
         try:
             with np.load(path, allow_pickle=False) as data:
-                header = json.loads(str(data["header"]))
-                arrays = {name: data[name] for name in _NODE_FIELDS}
-        except (KeyError, ValueError, OSError) as exc:
-            raise TreeFileError(f"{path} is not an LQR-tree file written by LQRTree.save ({exc})") from None
-        if header.get("format") != "cartpole_course.LQRTree":
-            raise TreeFileError(f"{path} is not an LQR-tree file (format {header.get('format')!r})")
+                files = set(data.files)
+                arrays = {name: data[name] for name in files}
+        except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError) as exc:
+            raise TreeFileError(f"LQRTree.load: tree file {path}: expected {expected}, but found a damaged "
+                                f"archive ({type(exc).__name__}: {exc})") from None
+        missing = sorted({"header", *_NODE_FIELDS} - files)
+        if missing:
+            raise TreeFileError(f"{path} is not an LQR-tree file written by LQRTree.save: expected the arrays "
+                                f"header, {', '.join(_NODE_FIELDS)}, but found a numpy .npz archive of "
+                                f"{sorted(files)} (missing: {missing})")
+        try:
+            header = json.loads(str(arrays.pop("header")))
+        except ValueError as exc:
+            raise TreeFileError(f"{path} is not an LQR-tree file: its header is not JSON ({exc})") from None
+        if not isinstance(header, dict) or header.get("format") != "cartpole_course.LQRTree":
+            found = header.get("format") if isinstance(header, dict) else header
+            raise TreeFileError(f"{path} is not an LQR-tree file (format {found!r})")
         if header.get("version") != FORMAT_VERSION:
             raise TreeFileError(f"{path} has tree file format version {header.get('version')!r}; this package "
                                 f"reads version {FORMAT_VERSION}. Rebuild the tree with build_tree.")
-        return cls(params=CartPoleParams(**header["params"]), force_limit=header["force_limit"],
-                   Q=np.array(header["Q"]), R=header["R"], info=header["info"], **arrays)
+        arrays = {name: arrays[name] for name in _NODE_FIELDS}
+        try:
+            return cls(params=CartPoleParams(**header["params"]), force_limit=header["force_limit"],
+                       Q=np.array(header["Q"]), R=header["R"], info=header["info"], **arrays)
+        except (KeyError, TypeError, ValueError) as exc:
+            what = f"the header lacks {exc}" if isinstance(exc, KeyError) else str(exc)
+            raise TreeFileError(f"tree file {path}: its contents do not fit each other: {what}") from None
+
+
+def _check_tree(tree: "LQRTree") -> None:
+    """Refuse a tree whose fields do not fit each other (shapes, index ranges), naming the field."""
+    import numbers
+
+    check_params(tree.params, "LQRTree.params")
+    fl = tree.force_limit
+    if isinstance(fl, bool) or not isinstance(fl, numbers.Real) or not (math.isfinite(fl) and fl > 0):
+        raise ValueError(f"LQRTree.force_limit must be a finite number > 0 (N), got {fl!r}")
+    if np.shape(tree.Q) != (4,) or not np.all(np.isfinite(np.asarray(tree.Q, dtype=np.float64))):
+        raise ValueError(f"LQRTree.Q must be 4 finite diagonal weights, shape (4,), got shape {np.shape(tree.Q)}")
+    if isinstance(tree.R, bool) or not isinstance(tree.R, numbers.Real) or not (math.isfinite(tree.R) and tree.R > 0):
+        raise ValueError(f"LQRTree.R must be a finite number > 0, got {tree.R!r}")
+    for name in _NODE_FIELDS:
+        value = getattr(tree, name)
+        if not isinstance(value, np.ndarray):
+            try:
+                setattr(tree, name, np.asarray(value))
+            except (TypeError, ValueError) as exc:
+                raise TypeError(f"LQRTree.{name} must be an array, got {type(value).__name__}") from exc
+    x = tree.x
+    if x.ndim != 2 or x.shape[1] != 4 or x.shape[0] < 1:
+        raise ValueError(f"LQRTree.x must have shape (N, 4) with N >= 1 nodes, got shape {x.shape}")
+    n = x.shape[0]
+    shapes = {"u": (n,), "K": (n, 4), "k": (n,), "S": (n, 4, 4), "rho": (n,), "next": (n,), "ttg": (n,),
+              "branch": (n,), "entry": (n,)}
+    for name, want in shapes.items():
+        got = getattr(tree, name).shape
+        if got != want:
+            raise ValueError(f"LQRTree.{name} must have shape {want} to match x's {n} nodes, got shape {got}")
+    for name in ("x", "u", "K", "k", "S"):
+        a = getattr(tree, name)
+        if a.dtype.kind not in "fiu":
+            raise TypeError(f"LQRTree.{name} must be an array of numbers, got dtype {a.dtype}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"LQRTree.{name} must be finite, got NaN or inf at {int(np.sum(~np.isfinite(a)))} "
+                             f"of its {a.size} values")
+    rho = tree.rho
+    if rho.dtype.kind not in "fiu":
+        raise TypeError(f"LQRTree.rho must be an array of numbers, got dtype {rho.dtype}")
+    bad = np.flatnonzero(np.isnan(rho) | (rho < 0))
+    if bad.size:
+        raise ValueError(f"LQRTree.rho (funnel levels) must be >= 0 and not NaN; node {bad[0]} has "
+                         f"rho = {float(rho[bad[0]])!r}")
+    for name in ("next", "ttg", "branch"):
+        if getattr(tree, name).dtype.kind not in "iu":
+            raise TypeError(f"LQRTree.{name} must be an integer array, got dtype {getattr(tree, name).dtype}")
+    if tree.entry.dtype.kind != "b":
+        raise TypeError(f"LQRTree.entry must be a bool array, got dtype {tree.entry.dtype}")
+    bad = np.flatnonzero((tree.next < 0) | (tree.next >= n))
+    if bad.size:
+        raise ValueError(f"LQRTree.next must hold node indices in [0, {n}); node {bad[0]} has next = "
+                         f"{tree.next[bad[0]]}")
+    if tree.next[0] != 0 or not tree.entry[0]:
+        raise ValueError(f"LQRTree: node 0 must be the goal, its own successor and an entry node; got "
+                         f"next[0] = {tree.next[0]}, entry[0] = {bool(tree.entry[0])}")
 
 
 def _plain(value):
@@ -310,6 +400,12 @@ class TreePolicy:
     """
 
     def __init__(self, tree: LQRTree, tol: float = 0.1):
+        import numbers
+
+        if not isinstance(tree, LQRTree):
+            raise TypeError(f"TreePolicy: tree must be an LQRTree, got {type(tree).__name__}")
+        if isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not (math.isfinite(tol) and tol > 0):
+            raise ValueError(f"TreePolicy: tol must be a finite number > 0, got {tol!r}")
         self.tree, self.tol = tree, float(tol)
         self.reset()
 

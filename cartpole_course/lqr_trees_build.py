@@ -83,6 +83,18 @@ def _int(value, name, low):
     return int(value)
 
 
+def _number_in(value, name, low, high, low_open=True, high_open=False) -> float:
+    """A real number in the interval from ``low`` to ``high`` (open or closed at each end), or a clear error."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a number, got {type(value).__name__}")
+    above = value > low if low_open else value >= low
+    below = value < high if high_open else value <= high
+    if not (above and below):   # NaN fails both
+        interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+        raise ValueError(f"{name} must be in {interval}, got {value!r}")
+    return float(value)
+
+
 def sample_in_ellipsoid(S, rho, n, rng) -> np.ndarray:
     r"""``n`` deviations drawn uniformly from :math:`\{z : z^\top S z \le \rho\}`, shape (n, 4)."""
     z = rng.standard_normal((n, 4))
@@ -164,8 +176,8 @@ def run_tree(tree: LQRTree, states0, horizon: int, *, planner=None, check_every:
     planner : callable, optional
         Batched policy used for states outside every funnel until they enter one
         (checked every ``check_every`` steps; a state enters when it is in the
-        chosen node's funnel with :math:`V_j \le` ``deep`` :math:`\rho_j`). Without one, such states are
-        assigned to their nearest node at once. (The rollouts of the build use
+        chosen node's funnel with :math:`V_j \le` ``deep`` :math:`\rho_j`, ``deep`` in (0, 1]). Without
+        one, such states are assigned to their nearest node at once. (The rollouts of the build use
         :meth:`~cartpole_course.lqr_trees.LQRTree.select` as it is;
         :class:`~cartpole_course.lqr_trees.TreePolicy` also hands every state in
         the goal's funnel to the goal, whose funnel the build tests on its own.)
@@ -174,7 +186,17 @@ def run_tree(tree: LQRTree, states0, horizon: int, *, planner=None, check_every:
     -------
     TreeRun
     """
-    s = np.array(states0, dtype=np.float64)
+    if not isinstance(tree, LQRTree):
+        raise TypeError(f"tree must be an LQRTree, got {type(tree).__name__}")
+    s = np.array(as_state(states0, name="states0"))
+    if s.ndim != 2:
+        raise ValueError(f"states0 must have shape (n, 4), got shape {s.shape}")
+    horizon = _int(horizon, "horizon", 0)
+    check_every = _int(check_every, "check_every", 1)
+    _number_in(deep, "deep", 0.0, 1.0)
+    if planner is not None and not callable(planner):
+        raise TypeError(f"planner must be None or a batched policy states (n, 4) -> forces (n,), "
+                        f"got {type(planner).__name__}")
     n = s.shape[0]
     out = TreeRun(n, horizon)
     node, inside, _ = tree.select(s)
@@ -407,9 +429,9 @@ def build_tree(params: CartPoleParams, force_limit, region, seed, *, Q=(1.0, 1.0
         The planner's force limit as a fraction of ``force_limit`` (the rest is
         left to the TVLQR), in (0, 1].
     k_energy : float
-        The planner's energy gain (:func:`cartpole_course.energy.energy_shaping_policy`).
+        The planner's energy gain (:func:`cartpole_course.energy.energy_shaping_policy`), > 0.
     rho_init : float, optional
-        Level of new nodes (default 4 times the goal's).
+        Level of new nodes, > 0 (default 4 times the goal's).
     entry_stride : int
         Every ``entry_stride``-th node of a branch is an entry node.
     check_every : int
@@ -427,7 +449,7 @@ def build_tree(params: CartPoleParams, force_limit, region, seed, *, Q=(1.0, 1.0
         planner) before the rounds begin; default none (the planner alone does well
         on the cart-pole, see the chapter).
     backbone_horizon, backbone_iterations : int
-        Their horizon (steps) and iLQR iterations.
+        Their horizon (steps) and iLQR iterations, >= 1 each.
     final_batch, final_rounds : int
         After the rounds, up to ``final_rounds`` passes of falsification alone
         (default: none). A pass draws ``final_batch`` states from the region
@@ -459,10 +481,25 @@ def build_tree(params: CartPoleParams, force_limit, region, seed, *, Q=(1.0, 1.0
                              ("entry_stride", entry_stride, 1), ("check_every", check_every, 1),
                              ("final_batch", final_batch, 1), ("final_rounds", final_rounds, 0)):
         _int(value, name, low)
-    if not 0 < final_margin < 1:
-        raise ValueError(f"final_margin must be in (0, 1), got {final_margin!r}")
-    if not 0 < plan_force_fraction <= 1:
-        raise ValueError(f"plan_force_fraction must be in (0, 1], got {plan_force_fraction!r}")
+    _int(goal_samples, "goal_samples", 1)
+    _int(backbone_horizon, "backbone_horizon", 1)
+    _int(backbone_iterations, "backbone_iterations", 1)
+    _number_in(final_margin, "final_margin", 0.0, 1.0, high_open=True)
+    _number_in(plan_force_fraction, "plan_force_fraction", 0.0, 1.0)
+    _number_in(deep, "deep", 0.0, 1.0)
+    _number_in(k_energy, "k_energy", 0.0, math.inf, high_open=True)
+    if rho_init is not None:
+        _number_in(rho_init, "rho_init", 0.0, math.inf, high_open=True)
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be None or a callable progress(round, tree, stats), "
+                        f"got {type(progress).__name__}")
+    try:
+        bb = np.asarray(backbone, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"backbone must be a sequence of states, shape (b, 4), got {type(backbone).__name__}") from exc
+    if bb.size and (bb.ndim != 2 or bb.shape[1] != 4 or not np.all(np.isfinite(bb))):
+        raise ValueError(f"backbone must be finite start states of shape (b, 4) = [x, x_dot, theta, theta_dot], "
+                         f"got shape {bb.shape}")
     start = time.perf_counter()
     rng = np.random.default_rng(seed)
     Qd = np.asarray(Q, dtype=np.float64)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import functools
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -331,10 +332,18 @@ class EnergyPlanner:
     def __init__(self, params: CartPoleParams, force_limit: float, k_energy: float = 3.0, k_position: float = 1.0,
                  k_velocity: float = 2.0, cart_share: float = 0.5, kick: float = 0.2, pump=None):
         check_params(params)
-        if not (math.isfinite(force_limit) and force_limit > 0):
+        for name, v in (("force_limit", force_limit), ("k_energy", k_energy), ("k_position", k_position),
+                        ("k_velocity", k_velocity), ("cart_share", cart_share), ("kick", kick)):
+            if isinstance(v, bool) or not isinstance(v, numbers.Real):
+                raise TypeError(f"EnergyPlanner: {name} must be a number, got {type(v).__name__}")
+            if not math.isfinite(v):
+                raise ValueError(f"EnergyPlanner: {name} must be finite, got {v!r}")
+        if not force_limit > 0:
             raise ValueError(f"force_limit must be finite and > 0, got {force_limit!r}")
         if not 0.0 <= cart_share <= 1.0:
             raise ValueError(f"cart_share must be in [0, 1], got {cart_share!r}")
+        if pump is not None and not callable(pump):
+            raise TypeError(f"EnergyPlanner: pump must be None or a batched policy, got {type(pump).__name__}")
         self.params, self.force_limit = params, float(force_limit)
         self.k_energy, self.k_position, self.k_velocity = float(k_energy), float(k_position), float(k_velocity)
         self.cart_share, self.kick, self.pump = float(cart_share), float(kick), pump

@@ -141,6 +141,9 @@ class NearestPointPolicy:
     def __init__(self, points, gains):
         self.points = np.atleast_2d(np.asarray(points, dtype=np.float64))
         self.gains = np.atleast_2d(np.asarray(gains, dtype=np.float64))
+        if self.points.ndim != 2 or self.points.shape[1] != 2 or not np.all(np.isfinite(self.points)):
+            raise ValueError(f"points must be finite with shape (M, 2) = (theta, theta_dot), got shape "
+                             f"{np.shape(points)}")
         if self.gains.shape[0] != self.points.shape[0] or self.gains.shape[1] not in (4, 5):
             raise ValueError(f"gains must have shape ({self.points.shape[0]}, 4 or 5), got {self.gains.shape}")
 

@@ -152,8 +152,16 @@ class Trial:
             raise ValueError(f"rule must be 'survive' or 'hold', got {self.rule!r}")
         if isinstance(self.steps, bool) or not isinstance(self.steps, (int, np.integer)) or self.steps < 1:
             raise ValueError(f"steps must be an integer >= 1, got {self.steps!r}")
-        if not 0 <= self.hold_steps <= self.steps:
-            raise ValueError(f"hold_steps must be in [0, steps], got {self.hold_steps}")
+        if isinstance(self.hold_steps, bool) or not isinstance(self.hold_steps, (int, np.integer)) \
+                or not 0 <= self.hold_steps <= self.steps:
+            raise ValueError(f"hold_steps must be an integer in [0, steps] = [0, {self.steps}], "
+                             f"got {self.hold_steps!r}")
+        for name in ("x_limit", "theta_limit"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.number)) or not v > 0:
+                raise ValueError(f"{name} must be a number > 0 (inf: no limit), got {v!r}")
+        if not np.all(np.isfinite(s)):
+            raise ValueError("starts must be finite, got NaN or inf")
         object.__setattr__(self, "starts", s)
         object.__setattr__(self, "keys", keys)
         object.__setattr__(self, "tol", tolerances(self.tol))

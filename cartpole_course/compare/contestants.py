@@ -177,9 +177,18 @@ class SearchPolicy:
     """
 
     def __init__(self, params, gains, depth=4, force_limit=10.0, x_max=2.4):
+        from .._validate import as_matrix, check_params
         from ..search import reference_states
 
-        self.params, self.gains, self.refs = params, gains, reference_states()
+        refs = reference_states()
+        check_params(params)
+        gains = as_matrix(gains, (len(refs), 5), "gains")
+        if isinstance(depth, bool) or not isinstance(depth, (int, np.integer)) or depth < 1:
+            raise ValueError(f"depth must be an integer >= 1, got {depth!r}")
+        for name, v in (("force_limit", force_limit), ("x_max", x_max)):
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.number)) or not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        self.params, self.gains, self.refs = params, gains, refs
         self.depth, self.force_limit, self.x_max = int(depth), float(force_limit), float(x_max)
         self.decision_seconds = []
         self.reset(1)
@@ -215,6 +224,10 @@ class _TreeRun:
     """A stored LQR-tree's policy in the harness's stateful protocol (fresh memory at each ``reset``)."""
 
     def __init__(self, tree):
+        from ..lqr_trees import LQRTree
+
+        if not isinstance(tree, LQRTree):
+            raise TypeError(f"tree must be an LQRTree, got {type(tree).__name__}")
         self.tree, self.policy = tree, tree.policy
 
     def reset(self, n_episodes: int) -> None:

@@ -30,13 +30,21 @@ def lines_of_code(path) -> int:
     ------
     FileNotFoundError
         If the file does not exist.
+    ValueError
+        If the file is not Python source (binary data, or text that does not parse).
     """
     p = Path(path)
     if not p.is_absolute():
         p = PACKAGE / p
-    source = p.read_text()
+    try:
+        source = p.read_text(encoding="utf-8")
+        tree = ast.parse(source)
+    except (UnicodeDecodeError, SyntaxError) as exc:
+        raise ValueError(f"lines_of_code: {p}: expected a Python source file, but found "
+                         f"{'binary data' if isinstance(exc, UnicodeDecodeError) else 'text that is not Python'} "
+                         f"({type(exc).__name__}: {exc})") from None
     doc_lines = set()
-    for node in ast.walk(ast.parse(source)):
+    for node in ast.walk(tree):
         if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
             body = node.body
             if body and isinstance(body[0], ast.Expr) and isinstance(getattr(body[0], "value", None), ast.Constant) \

@@ -75,6 +75,8 @@ class QuadraticTask:
     fail_cost: float = 100.0
 
     def __post_init__(self):
+        if not isinstance(self.params, CartPoleParams):
+            raise TypeError(f"QuadraticTask.params must be a CartPoleParams, got {type(self.params).__name__}")
         for name in ("q", "r", "reset_bounds", "x_limit", "theta_limit", "fail_cost"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):

@@ -101,6 +101,8 @@ class ForcePolicy:
     def __init__(self, fn, per_state: bool = False, stateful: bool = False):
         if not callable(fn):
             raise TypeError(f"fn must be callable (states -> forces), got {type(fn).__name__}")
+        if stateful and not callable(getattr(fn, "reset", None)):
+            raise TypeError(f"a stateful fn must have a reset(n_episodes) method; this {type(fn).__name__} has none")
         self.fn, self.per_state, self.stateful = fn, bool(per_state), bool(stateful)
         self.members = 1
 

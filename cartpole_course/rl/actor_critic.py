@@ -56,6 +56,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from .._validate import positive_int
 from ..params import CartPoleParams
 from ..task import CartPoleTask
 from .evaluate import sample_actions
@@ -250,6 +251,15 @@ def configure(config, overrides) -> ActorCriticConfig:
 
 
 # -------------------------------------------------------------- networks
+def _hidden_sizes(hidden, name) -> tuple:
+    """A sequence of layer sizes >= 1 as a tuple of ints, or an error naming ``name``."""
+    try:
+        sizes = tuple(hidden)
+    except TypeError:
+        raise TypeError(f"{name} must be a sequence of layer sizes, got {hidden!r}") from None
+    return tuple(positive_int(h, f"{name}[{i}]") for i, h in enumerate(sizes))
+
+
 def _layers(sizes, generator):
     return [init_layer(o, i, generator) for i, o in zip(sizes[:-1], sizes[1:])]
 
@@ -286,7 +296,9 @@ class MLPPolicy(_MLP):
     """
 
     def __init__(self, obs_dim, n_actions=3, hidden=(32, 32), generator=None):
-        self.obs_dim, self.n_actions, self.hidden = int(obs_dim), int(n_actions), tuple(int(h) for h in hidden)
+        self.obs_dim = positive_int(obs_dim, "MLPPolicy: obs_dim")
+        self.n_actions = positive_int(n_actions, "MLPPolicy: n_actions")
+        self.hidden = _hidden_sizes(hidden, "MLPPolicy: hidden")
         super().__init__([self.obs_dim, *self.hidden, self.n_actions], generator)
 
     def forward(self, obs):
@@ -318,7 +330,8 @@ class ValueNetwork(_MLP):
     """
 
     def __init__(self, obs_dim, hidden=(32,), generator=None):
-        self.obs_dim, self.hidden = int(obs_dim), tuple(int(h) for h in hidden)
+        self.obs_dim = positive_int(obs_dim, "ValueNetwork: obs_dim")
+        self.hidden = _hidden_sizes(hidden, "ValueNetwork: hidden")
         super().__init__([self.obs_dim, *self.hidden, 1], generator)
 
     def forward(self, obs):

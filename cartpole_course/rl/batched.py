@@ -78,6 +78,9 @@ class StackedPolicy(nn.Module):
         policies = list(policies)
         if not policies:
             raise ValueError("StackedPolicy needs at least one policy, got 0")
+        for i, p in enumerate(policies):
+            if not (callable(getattr(p, "spec", None)) and hasattr(p, "weights") and hasattr(p, "biases")):
+                raise TypeError(f"StackedPolicy: policies[{i}] must be a PolicyNetwork, got {type(p).__name__}")
         spec = policies[0].spec()
         if any(p.spec() != spec for p in policies):
             raise ValueError("all stacked policies must have the same architecture (spec)")

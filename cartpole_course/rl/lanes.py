@@ -208,6 +208,8 @@ class CartPoleLanes(Lanes):
     _draws = 4
 
     def __init__(self, seeds, task: CartPoleTask | None = None):
+        if task is not None and not isinstance(task, CartPoleTask):
+            raise TypeError(f"task must be a CartPoleTask or None, got {type(task).__name__}")
         self.task = CartPoleTask() if task is None else task
         if self.task.reward.n_extra_obs or self.task.reward.reset(1) is not None:
             raise ValueError("CartPoleLanes supports rewards without memory only")

@@ -76,6 +76,8 @@ class LinearReinforceConfig:
                 raise ValueError(f"LinearReinforceConfig.{name} must be > 0, got {getattr(self, name)!r}")
         if not (0 <= self.beta1 < 1 and 0 <= self.beta2 < 1):
             raise ValueError("LinearReinforceConfig.beta1 and beta2 must be in [0, 1)")
+        if not isinstance(self.task, QuadraticTask):
+            raise TypeError(f"LinearReinforceConfig.task must be a QuadraticTask, got {type(self.task).__name__}")
         if np.shape(self.initial_gain) != (4,):
             raise ValueError(f"LinearReinforceConfig.initial_gain must have 4 entries, got {self.initial_gain!r}")
 

@@ -73,6 +73,8 @@ class RandomSearchConfig:
         for name in ("step_size", "noise"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"RandomSearchConfig.{name} must be > 0, got {getattr(self, name)!r}")
+        if not isinstance(self.task, QuadraticTask):
+            raise TypeError(f"RandomSearchConfig.task must be a QuadraticTask, got {type(self.task).__name__}")
         if np.shape(self.initial_gain) != (4,):
             raise ValueError(f"RandomSearchConfig.initial_gain must have 4 entries, got {self.initial_gain!r}")
 

@@ -40,6 +40,7 @@ import torch
 from torch import nn
 
 from ..envs import ENV_ID
+from .._validate import positive_int
 from ..params import CartPoleParams
 from ..rewards import get_reward
 from ..task import CartPoleTask
@@ -133,6 +134,10 @@ class ReinforceConfig:
         if self.patience is not None and (not isinstance(self.patience, int) or self.patience < 1):
             raise ValueError(f"ReinforceConfig.patience must be None or an integer >= 1, got {self.patience!r}")
         get_reward(self.reward, **self.reward_kwargs)  # unknown names fail here, with the list
+        steps = self.eval_max_steps
+        if steps is not None and (isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1):
+            raise ValueError(f"ReinforceConfig.eval_max_steps must be None or an integer >= 1, got {steps!r}")
+        self.task  # noqa: B018  (the task checks params and forces)
 
     @property
     def eval_steps(self) -> int:
@@ -212,8 +217,9 @@ class PolicyNetwork(nn.Module):
         super().__init__()
         if activation not in ACTIVATIONS:
             raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
-        self.obs_dim, self.n_actions = int(obs_dim), int(n_actions)
-        self.hidden, self.extra_sigmoid_layer = int(hidden), bool(extra_sigmoid_layer)
+        self.obs_dim = positive_int(obs_dim, "PolicyNetwork: obs_dim")
+        self.n_actions = positive_int(n_actions, "PolicyNetwork: n_actions")
+        self.hidden, self.extra_sigmoid_layer = positive_int(hidden, "PolicyNetwork: hidden"), bool(extra_sigmoid_layer)
         self.activation = activation
         self.activations = (activation, "sigmoid")
         sizes = [self.obs_dim, self.hidden] + [self.hidden] * self.extra_sigmoid_layer + [self.n_actions]

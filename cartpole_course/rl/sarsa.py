@@ -200,7 +200,11 @@ class SarsaConfig:
         self.snapshots = tuple(int(k) for k in self.snapshots)
         if any(k < 1 or k > self.episodes for k in self.snapshots):
             raise ValueError(f"SarsaConfig.snapshots must be episodes in [1, {self.episodes}], got {self.snapshots}")
-        self.tile_coder()  # low >= high, a wrong size: the tile coder's own errors
+        coder = self.tile_coder()  # low >= high, a wrong size: the tile coder's own errors
+        d = len(self.environment.low)
+        if coder.d != d:
+            raise ValueError(f"SarsaConfig.low and .high must have one value per feature of {self.env_id} ({d}), "
+                             f"got {coder.d}")
 
     @property
     def environment(self) -> SarsaEnvironment:
@@ -294,7 +298,21 @@ class SarsaPolicy:
     """
 
     def __init__(self, weights, coder: TileCoder, env_id: str):
-        self.weights = np.asarray(weights, dtype=np.float64)
+        if not isinstance(coder, TileCoder):
+            raise TypeError(f"SarsaPolicy: coder must be a TileCoder, got {type(coder).__name__}")
+        if not isinstance(env_id, str) or env_id not in ENVIRONMENTS:
+            known = ", ".join(k for k in ENVIRONMENTS if "/" not in k)
+            raise ValueError(f"SarsaPolicy: unknown env_id {env_id!r}; SARSA knows {known}")
+        try:
+            self.weights = np.asarray(weights, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise TypeError(f"SarsaPolicy: weights must be an array of numbers, got {type(weights).__name__}") from exc
+        if self.weights.ndim != 2 or self.weights.shape[0] < 1 or self.weights.shape[1] != coder.n_features:
+            raise ValueError(f"SarsaPolicy: weights must have shape (n_actions, n_features) = (n_actions, "
+                             f"{coder.n_features}) for this coder ({coder!r}), got shape {self.weights.shape}")
+        d = len(ENVIRONMENTS[env_id].low)
+        if coder.d != d:
+            raise ValueError(f"SarsaPolicy: the coder tiles {coder.d} features, but {env_id} gives {d}")
         self.coder, self.env_id = coder, env_id
         self.n_actions = self.weights.shape[0]
         self._features = ENVIRONMENTS[env_id].features
@@ -353,22 +371,46 @@ def load_sarsa_policies(path) -> list:
     FileNotFoundError
         If there is no file at ``path``.
     ValueError
-        If the file is not one of :func:`save_sarsa_policies`.
+        If the file is not one of :func:`save_sarsa_policies` (another kind of file, a
+        damaged or truncated one, or arrays that do not fit each other); the message
+        names the file, what was expected and what was found.
     """
+    import zipfile
+    import zlib
     from pathlib import Path
+
+    from .._validate import check_file_kind
 
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no saved SARSA policies at {path}")
-    with np.load(path, allow_pickle=False) as f:
-        if "format" not in f.files or str(f["format"]) != SARSA_FORMAT:
-            raise ValueError(f"{path} is not a SARSA policy file of format {SARSA_FORMAT} "
-                             "(written by cartpole_course.rl.sarsa.save_sarsa_policies)")
-        hash_size = int(f["hash_size"])
-        coder = TileCoder(f["low"], f["high"], int(f["n_tilings"]), f["tiles_per_dim"], f["offsets"],
-                          None if hash_size < 0 else hash_size)
-        env_id = str(f["env_id"])
-        return [SarsaPolicy(w, coder, env_id) for w in f["weights"]]
+    expected = "a numpy .npz archive written by cartpole_course.rl.sarsa.save_sarsa_policies"
+    check_file_kind(path, expected, ("a numpy .npz archive",), what="SARSA policy file")
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            arrays = {k: f[k] for k in f.files}
+    except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError) as exc:
+        raise ValueError(f"SARSA policy file {path}: expected {expected}, but found a damaged archive "
+                         f"({type(exc).__name__}: {exc})") from None
+    if "format" not in arrays or str(arrays["format"]) != SARSA_FORMAT:
+        found = f"format {str(arrays['format'])!r}" if "format" in arrays else f"the arrays {sorted(arrays)}"
+        raise ValueError(f"{path} is not a SARSA policy file of format {SARSA_FORMAT} "
+                         f"(written by cartpole_course.rl.sarsa.save_sarsa_policies): found {found}")
+    missing = sorted({"env_id", "weights", "low", "high", "n_tilings", "tiles_per_dim", "offsets",
+                      "hash_size"} - set(arrays))
+    if missing:
+        raise ValueError(f"SARSA policy file {path}: expected the arrays of save_sarsa_policies, "
+                         f"but {missing} are missing")
+    weights = arrays["weights"]
+    try:
+        hash_size, env_id = int(arrays["hash_size"]), str(arrays["env_id"])
+        coder = TileCoder(arrays["low"], arrays["high"], int(arrays["n_tilings"]), arrays["tiles_per_dim"],
+                          arrays["offsets"], None if hash_size < 0 else hash_size)
+        if weights.ndim != 3:
+            raise ValueError(f"weights must have shape (P, n_actions, n_features), got shape {weights.shape}")
+        return [SarsaPolicy(w, coder, env_id) for w in weights]
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"SARSA policy file {path}: its arrays do not fit each other: {exc}") from None
 
 
 # ---------------------------------------------------------------- result

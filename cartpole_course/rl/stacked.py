@@ -48,6 +48,10 @@ class StackedMLP(nn.Module):
         networks = list(networks)
         if not networks:
             raise ValueError("StackedMLP needs at least one network, got 0")
+        for i, n in enumerate(networks):
+            if not (callable(getattr(n, "spec", None)) and hasattr(n, "weights") and hasattr(n, "biases")):
+                raise TypeError(f"StackedMLP: networks[{i}] must be an MLPPolicy or a ValueNetwork, "
+                                f"got {type(n).__name__}")
         spec = networks[0].spec()
         if any(type(n) is not type(networks[0]) or n.spec() != spec for n in networks):
             raise ValueError("all stacked networks must have the same class and spec")
@@ -132,6 +136,12 @@ class MaskedAdam:
         self.params = list(params)
         if not self.params:
             raise ValueError("MaskedAdam needs parameters")
+        if not (isinstance(lr, (int, float)) and not isinstance(lr, bool) and math.isfinite(lr) and lr > 0):
+            raise ValueError(f"MaskedAdam: lr must be a finite number > 0, got {lr!r}")
+        if len(tuple(betas)) != 2 or not all(0.0 <= b < 1.0 for b in betas):
+            raise ValueError(f"MaskedAdam: betas must be two numbers in [0, 1), got {betas!r}")
+        if not (isinstance(eps, (int, float)) and eps > 0):
+            raise ValueError(f"MaskedAdam: eps must be a number > 0, got {eps!r}")
         self.lr, (self.beta1, self.beta2), self.eps = float(lr), betas, float(eps)
         S = self.params[0].shape[0]
         if any(p.shape[0] != S for p in self.params):
@@ -194,6 +204,9 @@ class GymEnvs:
     def __init__(self, env_id: str, seeds, **env_kwargs):
         if env_id not in gymnasium.registry:
             raise ValueError(f"unknown Gymnasium environment {env_id!r}")
+        seeds = list(seeds)
+        if not seeds:
+            raise ValueError("GymEnvs needs at least one seed, got 0")
         self.envs = [gymnasium.make(env_id, **env_kwargs) for _ in seeds]
         space = self.envs[0].action_space
         if not isinstance(space, gymnasium.spaces.Discrete):

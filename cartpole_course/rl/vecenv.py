@@ -62,8 +62,13 @@ class UniformStreams:
     """
 
     def __init__(self, generators, block: int = 256):
+        from .._validate import positive_int
+
         self.generators = list(generators)
-        self.block = int(block)
+        for i, g in enumerate(self.generators):
+            if not isinstance(g, np.random.Generator):
+                raise TypeError(f"generators[{i}] must be a numpy.random.Generator, got {type(g).__name__}")
+        self.block = positive_int(block, "block")
         n = len(self.generators)
         self._buf = np.empty((n, self.block))
         for i, g in enumerate(self.generators):
