@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 MATHJAX := book/_static/mathjax/tex-chtml.js
 JB_FLAGS := -W -n --keep-going
 
-.PHONY: help venv book book-html students exercises reset-exercises handout grade chapter chromium test unit lab bench clean distclean
+.PHONY: help venv book book-html students exercises exercises-foreign reset-exercises handout grade chapter chromium test test-foreign test-foreign-pytest unit lab bench clean distclean
 
 help:
 	@echo "make book       build the HTML book into _build/html (executes every chapter)"
@@ -20,6 +20,7 @@ help:
 	@echo "make grade DIR=submissions/  grade returned notebooks into DIR/gradebook.csv and DIR/summary.md"
 	@echo "make chapter CH=lqr  run one chapter on its own into _build/chapters/lqr.ipynb"
 	@echo "make unit       the fast tests only (no book, notebooks or browser)"
+	@echo "make test-foreign  the fast tests, the stored studies, the checkers and the solutions under another CPU's arithmetic"
 	@echo "make bench      run the benchmarks in benchmarks/"
 
 # pip installs without compiling every module (15,894 files; about 115 s on this machine): each
@@ -56,6 +57,16 @@ students: $(STAMP)
 
 exercises: $(STAMP) students
 	$(BIN)/python -m cartpole_course.exercisegen exercises
+
+# The foreign-CPU mode (tests/foreign_env.py): torch's scalar kernels, an older BLAS core and numpy
+# without the SIMD loops this CPU has, so that this machine rounds like another kind of laptop.
+FOREIGN = $(shell $(BIN)/python tests/foreign_env.py)
+
+# The solutions, run under the foreign mode: every checker must mark the course's answer correct on a
+# CPU the course was not built on. `make test` writes exercises/solutions/ this way (its notebooks are
+# then rerun natively by nbval, which compares their outputs: the same on both kinds of arithmetic).
+exercises-foreign: $(STAMP) students
+	env $(FOREIGN) $(BIN)/python -m cartpole_course.exercisegen exercises
 
 # The only target that removes exercises/student/, and it first moves every
 # edited notebook (and every -yours- copy) to exercises/kept-<time>/.
@@ -118,12 +129,22 @@ chromium: $(STAMP)
 unit: $(STAMP)
 	$(BIN)/python -m pytest tests -m "not book and not slow" -q
 
+# The fast tests, under the foreign mode: they include every stored study's verify (tests/test_results.py)
+# and every checker's tests (tests/test_checks_*.py).
+test-foreign-pytest: $(STAMP)
+	@echo "foreign-CPU mode: $(FOREIGN)"
+	env $(FOREIGN) $(BIN)/python -m pytest tests -m "not book and not slow" -q -n $(PYTEST_JOBS) --dist loadgroup \
+	    -p no:cacheprovider
+
+test-foreign: exercises-foreign test-foreign-pytest
+
 # Chromium installs and the solutions run while the book builds; pytest then runs on 2 workers
 # (pytest-xdist; the grading tests and the browser tests each keep to one).
 PYTEST_JOBS ?= 2
 test: $(STAMP)
-	$(MAKE) -j3 chromium book
+	$(MAKE) -j3 chromium book-html exercises-foreign
 	$(BIN)/python -m pytest tests -q -n $(PYTEST_JOBS) --dist loadgroup --durations=25
+	$(MAKE) test-foreign-pytest
 
 # JupyterLab refuses to run as root unless told; a container often is root.
 lab: $(STAMP) exercises

@@ -434,6 +434,15 @@ def _solution_intro(name: str) -> str:
             "edit the source.")
 
 
+#: The variables that choose the kernels of torch, OpenBLAS and numpy (the foreign-CPU mode,
+#: tests/foreign_env.py): solutions run under other values are run again.
+ARITHMETIC_VARIABLES = ("ATEN_CPU_CAPABILITY", "OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")
+
+
+def _arithmetic() -> str:
+    return " ".join(f"{k}={os.environ.get(k, '')}" for k in ARITHMETIC_VARIABLES)
+
+
 def _sha(*parts) -> str:
     h = hashlib.sha256()
     for p in parts:
@@ -516,7 +525,7 @@ def generate(src_dir="exercises", *, execute: bool = True, force: bool = False, 
                                      "content_sha256": _content_sha(student)})
             written.append(s_path)
             log(f"exercisegen: wrote {s_path}")
-        k_hash = _sha(text, generator, package, execute)
+        k_hash = _sha(text, generator, package, execute, _arithmetic())
         if solutions and (force or _stored(k_path).get("source_sha256") != k_hash):
             solution.cells.insert(0, nbformat.v4.new_markdown_cell(_solution_intro(name), id="about"))
             to_run.append((src, solution, k_path, {"kind": "solution", "source": src.name,
