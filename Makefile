@@ -63,8 +63,8 @@ exercises: $(STAMP) students
 FOREIGN = $(shell $(BIN)/python tests/foreign_env.py)
 
 # The solutions, run under the foreign mode: every checker must mark the course's answer correct on a
-# CPU the course was not built on. `make test` writes exercises/solutions/ this way (its notebooks are
-# then rerun natively by nbval, which compares their outputs: the same on both kinds of arithmetic).
+# CPU the course was not built on. `make test` writes exercises/solutions/ this way (nbval then reruns
+# them under the arithmetic each notebook records, and compares their outputs).
 exercises-foreign: $(STAMP) students
 	env $(FOREIGN) $(BIN)/python -m cartpole_course.exercisegen exercises
 

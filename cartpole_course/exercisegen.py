@@ -529,7 +529,9 @@ def generate(src_dir="exercises", *, execute: bool = True, force: bool = False, 
         if solutions and (force or _stored(k_path).get("source_sha256") != k_hash):
             solution.cells.insert(0, nbformat.v4.new_markdown_cell(_solution_intro(name), id="about"))
             to_run.append((src, solution, k_path, {"kind": "solution", "source": src.name,
-                                                   "source_sha256": k_hash, "executed": execute}))
+                                                   "source_sha256": k_hash, "executed": execute,
+                                                   "arithmetic": {k: os.environ[k] for k in ARITHMETIC_VARIABLES
+                                                                  if k in os.environ}}))
     if execute and to_run:
         for _, _, k_path, _ in to_run:
             k_path.parent.mkdir(parents=True, exist_ok=True)

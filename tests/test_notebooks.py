@@ -9,7 +9,9 @@
     the build.
 (b) Every solution notebook, exercises/solutions/*.ipynb, as `make exercises`
     wrote it (run in its own folder, as there), with the course's own answers
-    blocked in the checks, as `make exercises` and the grader run them.
+    blocked in the checks, as `make exercises` and the grader run them, and
+    under the kernel choice (torch's, OpenBLAS's, numpy's) they were run with:
+    `make test` runs them under the foreign-CPU mode (tests/foreign_env.py).
 
 Output that legitimately differs between runs (memory addresses, timings,
 figure reprs, animation ids, progress bars) is sanitised with
@@ -74,7 +76,13 @@ def executed_chapter(src: Path):
     return None
 
 
-def run_nbval(notebook: Path, timeout: int = 900, block_references: bool = False) -> None:
+#: The variables that choose torch's, OpenBLAS's and numpy's kernels (tests/foreign_env.py).
+ARITHMETIC = ("ATEN_CPU_CAPABILITY", "OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")
+
+
+def run_nbval(notebook: Path, timeout: int = 900, block_references: bool = False, arithmetic=None) -> None:
+    """nbval on ``notebook``; ``arithmetic`` (a dict of :data:`ARITHMETIC` variables) is the kernel choice
+    the stored outputs were computed with: the rerun uses the same, so that it compares like with like."""
     cmd = [sys.executable, "-m", "pytest", "--nbval", str(notebook), "-p", "no:cacheprovider",
            "--nbval-sanitize-with", str(SANITIZE), "--nbval-current-env",
            "--nbval-cell-timeout", "300", "-q", "-o", "addopts="]
@@ -82,6 +90,8 @@ def run_nbval(notebook: Path, timeout: int = 900, block_references: bool = False
     env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
     if block_references:  # as `make exercises` ran them, and as the grader does
         env["CARTPOLE_COURSE_BLOCK_REFERENCES"] = "1"
+    if arithmetic is not None:
+        env = {k: v for k, v in env.items() if k not in ARITHMETIC} | dict(arithmetic)
     proc = subprocess.run(cmd, cwd=notebook.parent, capture_output=True, text=True, timeout=timeout, env=env)
     if proc.returncode != 0:
         pytest.fail(f"nbval found differences in {notebook.name}:\n{proc.stdout[-8000:]}\n{proc.stderr[-2000:]}",
@@ -112,6 +122,9 @@ def test_solution_reruns_identically(src):
     notebook = ROOT / "exercises" / "solutions" / f"{src.stem}.ipynb"
     if not notebook.exists():
         missing(f"no {notebook.relative_to(ROOT)}: run `make exercises` first")
-    if not nbformat.read(notebook, as_version=4).metadata.get("cartpole_course", {}).get("executed"):
+    meta = nbformat.read(notebook, as_version=4).metadata.get("cartpole_course", {})
+    if not meta.get("executed"):
         pytest.fail(f"{notebook.relative_to(ROOT)} was written without running it; run `make exercises`")
-    run_nbval(notebook, block_references=True)
+    # `make test` runs the solutions under the foreign-CPU mode: rerun them under the arithmetic they were run
+    # with (a training run's scores legitimately differ between CPUs; its rerun on one must not)
+    run_nbval(notebook, block_references=True, arithmetic=meta.get("arithmetic"))
