@@ -85,8 +85,8 @@ grade: $(STAMP)
 # jupyter-cache keys a chapter on its own cells only: when the package changes,
 # forget every executed chapter (and Sphinx's record of them) so that the book
 # shows what the package computes now.
-PKG_PY := $(filter-out cartpole_course/exercisegen.py cartpole_course/exectimes.py \
-            cartpole_course/grade.py cartpole_course/prebuild.py,\
+PKG_PY := $(filter-out cartpole_course/course/exercisegen.py cartpole_course/course/exectimes.py \
+            cartpole_course/course/grade.py cartpole_course/course/prebuild.py,\
             $(shell find cartpole_course -name '*.py' 2> /dev/null))
 PKG_STAMP := _build/.package-stamp
 BOOK_OK := _build/.book-ok

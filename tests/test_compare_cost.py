@@ -13,7 +13,7 @@ def test_lines_of_code_skip_blank_comment_and_docstring_lines(tmp_path):
 
 
 def test_lines_of_code_of_a_package_file():
-    assert 50 < lines_of_code("lqr.py") < 400
+    assert 50 < lines_of_code("control/lqr.py") < 400
     with pytest.raises(FileNotFoundError):
         lines_of_code("no_such_file.py")
 

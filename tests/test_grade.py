@@ -203,7 +203,7 @@ def test_a_graded_kernel_loads_only_its_chapters_checkers():
     assert "pole_kinetic_energy" in names and all(not n.startswith("_") for n in names)
     code = ("import sys, cartpole_course.grade as g\n"
             f"g.kernel_setup({names!r})\n"
-            "print(sorted(m.rsplit('.', 1)[1] for m in sys.modules if m.startswith('cartpole_course.checks.')"
+            "print(sorted(m.rsplit('.', 1)[1] for m in sys.modules if m.startswith('cartpole_course.course.checks.')"
             " and not m.rsplit('.', 1)[1].startswith('_')))\n"
             "print('torch' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split("\n")

@@ -36,7 +36,7 @@ def test_the_handout_has_every_student_notebook_and_no_solution(tmp_path):
         leaked = [line for line in secret if line in text]
         assert not leaked, f"{src.name}: solution lines in the handout: {leaked[:3]}"
     assert not list(out.rglob("*solution*")), "a solution file is in the handout"
-    assert (out / "cartpole_course" / "checks" / "__init__.py").exists()
+    assert (out / "cartpole_course" / "course" / "checks" / "__init__.py").exists()
     assert (out / "requirements.txt").exists() and (out / "README.md").exists()
     assert not list(out.rglob("__pycache__"))
 
@@ -59,7 +59,7 @@ def test_a_second_handout_replaces_the_first(tmp_path):
 
 # ------------------------------------------------ the stored studies the handout ships
 
-STUDY_READERS = sorted((ROOT / "exercises").glob("*.md")) + sorted((ROOT / "cartpole_course" / "checks").glob("*.py"))
+STUDY_READERS = sorted((ROOT / "exercises").glob("*.md")) + sorted((ROOT / "cartpole_course" / "course" / "checks").glob("*.py"))
 
 
 def _reads(path: Path) -> tuple[set, set]:

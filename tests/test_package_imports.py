@@ -28,7 +28,9 @@ def test_every_exported_name_is_its_defining_object_after_every_submodule_is_imp
     for name in cc.__all__:
         value = getattr(cc, name)
         if name in cc._SUBMODULES:
-            assert value is sys.modules[f"cartpole_course.{name}"]
+            # the module at its new place (cartpole_course.control.lqr), and under its old name too
+            assert value is sys.modules[f"cartpole_course.{cc._SUBMODULES[name]}"]
+            assert value is importlib.import_module(f"cartpole_course.{name}")
         elif name in cc._LAZY:
             assert value is getattr(sys.modules[f"cartpole_course.{cc._LAZY[name]}"], name), name
         else:
@@ -60,3 +62,27 @@ def test_checks_load_one_chapter_at_a_time_and_export_every_checker():
             assert getattr(checks, n) is getattr(module, n)
     on_disk = {i.name for i in pkgutil.iter_modules(checks.__path__) if not i.name.startswith("_")}
     assert on_disk == set(checks.CHAPTER_MODULES), "add the new checker module to checks.CHAPTER_MODULES"
+
+
+def test_the_old_module_paths_are_the_moved_modules():
+    """Every module that moved into a subpackage is served under its old name as the same object."""
+    from cartpole_course import _aliases
+
+    for old, new in _aliases.MOVED.items():
+        assert importlib.import_module(f"cartpole_course.{old}") is importlib.import_module(f"cartpole_course.{new}")
+    import cartpole_course.checks.swingup as a
+    import cartpole_course.course.checks.swingup as b
+
+    assert a is b and a.__spec__.name == "cartpole_course.course.checks.swingup"
+    from cartpole_course.lqr_trees_build import build_tree
+    from cartpole_course.lqr_trees import build_tree as b2
+
+    assert build_tree is b2
+
+
+def test_an_old_command_runs_the_moved_module():
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-m", "cartpole_course.grade", "--help"], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0 and "usage: python -m cartpole_course.grade" in out.stdout

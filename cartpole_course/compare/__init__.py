@@ -15,14 +15,14 @@ The front door of the comparison chapter::
   bootstrap intervals over the shared states, the best of each column;
 * :mod:`~cartpole_course.compare.robustness`: success against one change of the plant;
 * :mod:`~cartpole_course.compare.cost`: compute per decision, lines of code;
-* :mod:`~cartpole_course.compare.linear`: the LQR problem for model-free
+* :mod:`~cartpole_course.control.quadratic_task`: the LQR problem for model-free
   learners of a linear policy, with the exact cost of a gain.
 """
 
 from .arena import CENTRE_BAND, UPRIGHT_TOL, Episodes, Plant, Trial, balance_trial, grid_trial, run, swingup_trial
 from .contestants import ENTRIES, Entry, Missing, SearchPolicy, build_contestants, get_entry, lqr_design
 from .cost import decision_time, lines_of_code, single_member
-from .linear import QuadraticTask, exact_cost, gain_distance, identify_and_design
+from ..control.quadratic_task import QuadraticTask, exact_cost, gain_distance, identify_and_design
 from .measures import BALANCE_COLUMNS, SWINGUP_COLUMNS, Column, Estimate, best_rows, format_table, summarize
 from .protocol import ActionPolicy, Contestant, ForcePolicy, GainsPolicy, Needs, NotLanded
 from .robustness import CHANGES, Change, changed_plant, redesign_applies, sweep

@@ -36,10 +36,10 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from .._validate import tolerances
-from ..basins import DEFAULT_TOL
+from ..control.basins import DEFAULT_TOL
 from ..params import CartPoleParams
-from ..physics import step_unchecked
-from ..simulate import wrap_angle
+from ..system.physics import step_unchecked
+from ..system.simulate import wrap_angle
 
 __all__ = ["CENTRE_BAND", "UPRIGHT_TOL", "Episodes", "Plant", "Trial", "balance_trial", "grid_trial", "run",
            "swingup_trial"]

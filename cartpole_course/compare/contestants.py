@@ -49,7 +49,7 @@ def lqr_design(params: CartPoleParams) -> np.ndarray:
     ``dlqr_gain(Ts, Ta, 5 I, 1)`` on the Euler model about the upright
     (:func:`cartpole_course.lqr.upright_discrete_system`).
     """
-    from .. import lqr
+    from ..control import lqr
 
     Ts, Ta = lqr.upright_discrete_system(params)
     return lqr.dlqr_gain(Ts, Ta, Q_LQR, R_LQR)[0]
@@ -101,7 +101,7 @@ def _module(name: str):
 
 
 def _stored(name: str, results):
-    from ..experiments import load_results
+    from .._results import load_results
 
     try:
         return load_results(name, results)
@@ -120,18 +120,18 @@ def _timed(fn):
 # ---------------------------------------------------- model-based rows
 def _lqr(plant, results, ideal=True):
     K, seconds = _timed(lambda: lqr_design(plant.params))
-    from ..simulate import linear_policy
+    from ..system.simulate import linear_policy
 
     name = "LQR" if ideal else "clamped LQR"
     note = ("as designed: the actuator's limit does not apply (a reference row)" if ideal
             else "the same gain, force clipped to the actuator's limit")
     return Contestant(name, "model-based", ForcePolicy(linear_policy(K)), Needs(True, True, design_seconds=seconds),
-                      "lqr.py", "ch-lqr", note, ideal_actuator=ideal, extra={"K": K})
+                      "control/lqr.py", "ch-lqr", note, ideal_actuator=ideal, extra={"K": K})
 
 
 def _mpc(plant, results, horizon=50):
-    from .. import lqr
-    from ..mpc import MPCController
+    from ..control import lqr
+    from ..control.mpc import MPCController
 
     if plant.force_limit is None:
         raise ValueError("MPC needs a plant with a force limit")
@@ -143,19 +143,19 @@ def _mpc(plant, results, horizon=50):
 
     controller, seconds = _timed(make)
     return Contestant("MPC", "model-based", ForcePolicy(controller, per_state=True),
-                      Needs(True, True, design_seconds=seconds), "mpc.py", "ch-limits",
+                      Needs(True, True, design_seconds=seconds), "control/mpc.py", "ch-limits",
                       f"N = {horizon}, terminal reward = the LQR value, |F| <= {plant.force_limit:g} N",
                       extra={"controller": controller})
 
 
 def _energy(plant, results):
-    from ..energy import energy_shaping_policy
+    from ..control.energy import energy_shaping_policy
 
     limit = plant.force_limit if plant.force_limit is not None else 10.0
     policy, seconds = _timed(lambda: energy_shaping_policy(plant.params, lqr_gain=lqr_design(plant.params),
                                                            force_limit=limit))
     return Contestant("energy shaping", "model-based", ForcePolicy(policy), Needs(True, True, design_seconds=seconds),
-                      "energy.py", "ch-swingup", "the chapter's gains; K_inf near the top")
+                      "control/energy.py", "ch-swingup", "the chapter's gains; K_inf near the top")
 
 
 class SearchPolicy:
@@ -178,7 +178,7 @@ class SearchPolicy:
 
     def __init__(self, params, gains, depth=4, force_limit=10.0, x_max=2.4):
         from .._validate import as_matrix, check_params
-        from ..search import reference_states
+        from ..control.search import reference_states
 
         refs = reference_states()
         check_params(params)
@@ -197,7 +197,7 @@ class SearchPolicy:
         self._t, self._index = 0, np.zeros(n_episodes, dtype=np.int64)
 
     def __call__(self, states, active):
-        from ..search import MACRO_STEPS, MacroPolicy, forward_search
+        from ..control.search import MACRO_STEPS, MacroPolicy, forward_search
 
         if self._t % MACRO_STEPS == 0:
             for i in np.flatnonzero(active):
@@ -210,14 +210,14 @@ class SearchPolicy:
 
 
 def _search(plant, results, depth=4):
-    from ..search import reference_gains
+    from ..control.search import reference_gains
 
     limit = plant.force_limit if plant.force_limit is not None else 10.0
     gains, seconds = _timed(lambda: reference_gains(plant.params))
     policy = SearchPolicy(plant.params, gains, depth, limit, plant.params.x_threshold)
     return Contestant("search", "model-based", ForcePolicy(policy, stateful=True),
                       Needs(True, True, design_seconds=seconds, note="simulates the model at every decision"),
-                      "search.py", "ch-swingup", f"12 affine-LQR macros of 1 s, depth {depth}, |F| <= {limit:g} N")
+                      "control/search.py", "ch-swingup", f"12 affine-LQR macros of 1 s, depth {depth}, |F| <= {limit:g} N")
 
 
 class _TreeRun:
@@ -259,17 +259,17 @@ def _lqr_tree(plant, results):
     return Contestant("LQR-tree", "model-based", ForcePolicy(_TreeRun(tree), stateful=True),
                       Needs(True, True, design_seconds=float(tree.info.get("build_seconds", float("nan"))),
                             note="built from the model (TVLQR funnels, simulations of the model)"),
-                      "lqr_trees_build.py", "ch-lqr-trees", note, extra={"tree": tree})
+                      "lqr_trees/build.py", "ch-lqr-trees", note, extra={"tree": tree})
 
 
 def _results_root():
-    from ..experiments import RESULTS
+    from .._results import results_root
 
-    return RESULTS
+    return results_root()
 
 
 def _rounded_lqr(plant, results, forces=(-10.0, 0.0, 10.0), name="LQR on 3 forces"):
-    from ..simulate import linear_policy
+    from ..system.simulate import linear_policy
 
     K = lqr_design(plant.params)
     lqr = linear_policy(K)
@@ -280,19 +280,18 @@ def _rounded_lqr(plant, results, forces=(-10.0, 0.0, 10.0), name="LQR on 3 force
         return table[np.argmin(np.abs(a[..., None] - table), axis=-1)]
 
     label = "{" + ", ".join(f"{f:g}" for f in table) + "} N"
-    return Contestant(name, "analysis", ForcePolicy(policy), Needs(True, True), "lqr.py",
+    return Contestant(name, "analysis", ForcePolicy(policy), Needs(True, True), "control/lqr.py",
                       "ch-comparison", f"K_inf s rounded to the nearest of {label} (a control experiment)")
 
 
 # ------------------------------------------------------------- learned rows
 def _reinforce(plant, results, greedy=False):
-    from ..experiments.rl_basics import variance_configs
-    from ..rl import load_policies
+    from ..rl import ReinforceConfig, load_policies
 
     stored = _stored("variance", results)
     limit = max(stored.summary["config"]["limits"])
     episodes = stored.summary["budget"]["episodes"]
-    task = variance_configs(episodes, (limit,))[0].task
+    task = ReinforceConfig(episodes=episodes, max_episode_steps=limit, progress=False).task  # the study's task
     policies = load_policies(stored.file("policies.pt"), f"limit_{limit}", obs_dim=task.obs_dim,
                              n_actions=task.n_actions)
     stored_seeds = len(policies)
@@ -311,7 +310,7 @@ def _reinforce(plant, results, greedy=False):
 
 def _random(plant, results):
     from ..rl import RandomPolicy
-    from ..task import CartPoleTask
+    from ..system.task import CartPoleTask
 
     task = CartPoleTask()
     return Contestant("random", "floor", ActionPolicy(RandomPolicy(task.n_actions), task), Needs(False, False),
@@ -368,7 +367,7 @@ def _actor_critic_blog(plant, results, run="stabilised"):
 def _pg_cartpole(plant, results, config, label):
     _module("rl.one_step_ac")
     from ..rl import load_policies
-    from ..task import CartPoleTask
+    from ..system.task import CartPoleTask
 
     stored = _stored("pg_cartpole", results)
     cfg = stored.summary["config"]["configs"][config]
@@ -392,7 +391,7 @@ SARSA_STUDY = "sarsa_cartpole_optimistic"
 
 def _sarsa(plant, results):
     sarsa = _module("rl.sarsa")
-    from ..task import CartPoleTask
+    from ..system.task import CartPoleTask
 
     stored = _stored(SARSA_STUDY, results)
     path = stored.file("cartpole_policies.npz")
@@ -419,13 +418,13 @@ def _entry(name, family, chapter, source, build, redesign=False, description="")
 
 #: Every contestant of Part IV, in the leader table's order.
 ENTRIES = (
-    _entry("LQR", "model-based", "ch-lqr", "lqr.py", _lqr, True, "K_inf, no force limit"),
-    _entry("clamped LQR", "model-based", "ch-limits", "lqr.py", lambda p, r: _lqr(p, r, ideal=False), True,
+    _entry("LQR", "model-based", "ch-lqr", "control/lqr.py", _lqr, True, "K_inf, no force limit"),
+    _entry("clamped LQR", "model-based", "ch-limits", "control/lqr.py", lambda p, r: _lqr(p, r, ideal=False), True,
            "K_inf clipped to the actuator"),
-    _entry("MPC", "model-based", "ch-limits", "mpc.py", _mpc, True, "constrained QP every step"),
-    _entry("energy shaping", "model-based", "ch-swingup", "energy.py", _energy, True, "swing-up, then K_inf"),
-    _entry("search", "model-based", "ch-swingup", "search.py", _search, True, "receding-horizon macro search"),
-    _entry("LQR-tree", "model-based", "ch-lqr-trees", "lqr_trees_build.py", _lqr_tree, False, "stored tree"),
+    _entry("MPC", "model-based", "ch-limits", "control/mpc.py", _mpc, True, "constrained QP every step"),
+    _entry("energy shaping", "model-based", "ch-swingup", "control/energy.py", _energy, True, "swing-up, then K_inf"),
+    _entry("search", "model-based", "ch-swingup", "control/search.py", _search, True, "receding-horizon macro search"),
+    _entry("LQR-tree", "model-based", "ch-lqr-trees", "lqr_trees/build.py", _lqr_tree, False, "stored tree"),
     _entry("REINFORCE", "learned", "ch-rl", "rl/reinforce.py", _reinforce),
     _entry("REINFORCE, greedy", "learned", "ch-rl", "rl/reinforce.py", lambda p, r: _reinforce(p, r, greedy=True)),
     _entry("REINFORCE with baseline", "learned", "ch-actor-critic", "rl/reinforce_baseline.py",
@@ -442,9 +441,9 @@ ENTRIES = (
            lambda p, r: _linear_learned(p, r, "random_search")),
     _entry("linear, REINFORCE", "learned", "ch-comparison", "rl/linear_reinforce.py",
            lambda p, r: _linear_learned(p, r, "linear_reinforce")),
-    _entry("LQR on 3 forces", "analysis", "ch-comparison", "lqr.py", _rounded_lqr, True,
+    _entry("LQR on 3 forces", "analysis", "ch-comparison", "control/lqr.py", _rounded_lqr, True,
            "K_inf s rounded to -10, 0 or +10 N"),
-    _entry("LQR on 2 forces", "analysis", "ch-comparison", "lqr.py",
+    _entry("LQR on 2 forces", "analysis", "ch-comparison", "control/lqr.py",
            lambda p, r: _rounded_lqr(p, r, (-10.0, 10.0), "LQR on 2 forces"), True, "K_inf s rounded to -10 or +10 N"),
     _entry("random", "floor", "ch-rl", "rl/random_policy.py", _random),
 )

@@ -223,7 +223,7 @@ class ActionPolicy:
     kind = "action"
 
     def __init__(self, policies, task, greedy: bool = False):
-        from ..task import CartPoleTask
+        from ..system.task import CartPoleTask
 
         if not isinstance(task, CartPoleTask):
             raise TypeError(f"task must be a CartPoleTask (the policies' training task), got {type(task).__name__}")
@@ -290,7 +290,7 @@ class Contestant:
     policy : ForcePolicy or ActionPolicy
     needs : Needs
     source : str
-        The algorithm file, relative to the package (``"lqr.py"``).
+        The algorithm file, relative to the package (``"control/lqr.py"``).
     chapter : str
         The label of the chapter it comes from.
     note : str

@@ -7,7 +7,7 @@
     a = K s on the simulator's quadratic-cost problem, S seeds each; the
     certainty-equivalent design (Recht 2019) fits the model to N steps. Each
     gain is judged against the LQR gain K_inf by its distance and its exact
-    cost on the linear model (:mod:`cartpole_course.compare.linear`).
+    cost on the linear model (:mod:`cartpole_course.control.quadratic_task`).
 ``comparison``
     Every contestant of the registry (:mod:`cartpole_course.compare.contestants`)
     that has landed, through the one harness (:func:`cartpole_course.compare.run`):

@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..basins import BasinResult, basin_of_attraction
-from ..lqr import upright_discrete_system
-from ..mpc import MPCController
+from ..control.basins import BasinResult, basin_of_attraction
+from ..control.lqr import upright_discrete_system
+from ..control.mpc import MPCController
 from ..params import CartPoleParams
 from ._study import Budget, Check, study
 

@@ -34,14 +34,14 @@ import time
 
 import numpy as np
 
-from ..basins import DEFAULT_TOL, basin_of_attraction
-from ..energy import energy_shaping_policy
-from ..lqr import finite_horizon_lqr, upright_discrete_system
-from ..lqr_trees_variant import NearestPointPolicy, control_points, convergence_step, point_gains
+from ..control.basins import DEFAULT_TOL, basin_of_attraction
+from ..control.energy import energy_shaping_policy
+from ..control.lqr import finite_horizon_lqr, upright_discrete_system
+from ..lqr_trees.variant import NearestPointPolicy, control_points, convergence_step, point_gains
 from ..lqr_trees import LQRTree, build_tree
-from ..lqr_trees_reach import reach_test
+from ..lqr_trees.reach import reach_test
 from ..params import CartPoleParams
-from ..simulate import linear_policy, simulate, wrap_angle
+from ..system.simulate import linear_policy, simulate, wrap_angle
 from . import limits
 from ._study import Budget, Check, study
 
@@ -309,7 +309,7 @@ def energy_rungs(stored_or_budget) -> list:
 
 
 def _energy_run(n, steps, omega_max):
-    from ..lqr_trees_energy import energy_reach
+    from ..lqr_trees.energy import energy_reach
 
     return energy_reach(PARAMS, FORCE_LIMIT, steps, n_theta=n, n_theta_dot=n, omega_max=omega_max)
 
@@ -353,7 +353,7 @@ def run_energy(budget: Budget, out) -> dict:
         metrics["out_of_reach"][key] = float(out_.mean())
         metrics["hanging_upper"][key] = float(res.bounds(math.pi, 0.0)[0])
     np.savez_compressed(out / "energy.npz", **arrays)
-    from ..lqr_trees_energy import tolerance_energies
+    from ..lqr_trees.energy import tolerance_energies
 
     w_lo, w_hi = tolerance_energies(PARAMS)
     metrics["tolerance_energies"] = [w_lo, w_hi]

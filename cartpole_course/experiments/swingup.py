@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import search
-from ..metrics import upright_time
+from ..control import search
+from ..control.metrics import upright_time
 from ..params import CartPoleParams
 from ._study import Budget, Check, study
 

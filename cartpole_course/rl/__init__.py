@@ -31,7 +31,7 @@ The environment, reward and evaluation names need only numpy; the agents
 import torch when first used.
 """
 
-from ..rewards import (
+from ..system.rewards import (
     REWARDS,
     Reward,
     SlideReward,
@@ -43,7 +43,7 @@ from ..rewards import (
     oscillation_v2_reward,
     slide_reward,
 )
-from ..task import CartPoleTask, make_task
+from ..system.task import CartPoleTask, make_task
 from .evaluate import TEST_SEED, Evaluation, as_policy, evaluate_policies, sample_actions
 from .io import load_policies, load_policy, save_policies, save_policy
 from .random_policy import RandomPolicy, random_baseline

@@ -58,10 +58,9 @@ from torch import nn
 
 from .._validate import positive_int
 from ..params import CartPoleParams
-from ..task import CartPoleTask
-from .evaluate import sample_actions
-from .io import register_network
-from .reinforce import check_obs_size, init_layer, linear, mlp, reward_to_go
+from ..system.task import CartPoleTask
+from .nets import check_obs_size, init_layer, linear, mlp, register_network, sample_actions
+from .returns import reward_to_go
 from .runtime import progress_bar, torch_threads
 from .vecenv import CartPoleVecEnv, spawn_seeds
 

@@ -31,8 +31,9 @@ import torch
 
 from .actor_critic import (EPOCH_FIELDS, ActorCriticConfig, ActorCriticResult, DepthStats, MLPPolicy, ValueNetwork,
                            act_probabilities, acting_layers, configure, epoch_update, make_optimizers)
-from .batched import StackedPolicy, check_seeds
-from .evaluate import sample_actions
+from .batched import check_seeds
+from .nets import StackedPolicy
+from .nets import sample_actions
 from .runtime import progress_bar, torch_threads
 from .vecenv import CartPoleVecEnv, spawn_seeds
 

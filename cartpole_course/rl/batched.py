@@ -33,8 +33,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from .evaluate import TEST_SEED, evaluate_policies, sample_actions
-from .reinforce import PolicyNetwork, ReinforceConfig, ReinforceResult, check_obs_size, mlp, update_policy
+from .evaluate import TEST_SEED, evaluate_policies
+from .nets import PolicyNetwork, StackedPolicy, check_obs_size, mlp, sample_actions, stacked_linear  # noqa: F401
+from .reinforce import ReinforceConfig, ReinforceResult, update_policy
 from .runtime import progress_bar, torch_threads
 from .vecenv import CartPoleVecEnv, UniformStreams
 
@@ -43,88 +44,9 @@ __all__ = ["BatchedResult", "StackedPolicy", "check_seeds", "stacked_linear", "t
 _EVAL_FLUSH = 4096  # evaluate queued snapshots once this many evaluation episodes wait
 
 
-def stacked_linear(x, weight, bias):
-    """S linear layers at once: ``x[k] @ weight[k].T + bias[k]``, elementwise (see ``reinforce.linear``).
-
-    Parameters
-    ----------
-    x : Tensor, shape (S, B, in)
-    weight : Tensor, shape (S, out, in)
-    bias : Tensor, shape (S, out)
-
-    Returns
-    -------
-    Tensor, shape (S, B, out)
-    """
-    return (x.unsqueeze(-2) * weight.unsqueeze(-3)).sum(-1) + bias.unsqueeze(-2)
-
-
 def _prebroadcast_linear(x, weight, bias):
     # stacked_linear with weight.unsqueeze(-3) and bias.unsqueeze(-2) taken beforehand
     return (x.unsqueeze(-2) * weight).sum(-1) + bias
-
-
-class StackedPolicy(nn.Module):
-    """S :class:`~cartpole_course.rl.PolicyNetwork` s of one architecture, weights stacked.
-
-    Parameters
-    ----------
-    policies : sequence of PolicyNetwork
-        Copied, all with the same :meth:`~cartpole_course.rl.PolicyNetwork.spec`.
-    """
-
-    def __init__(self, policies):
-        super().__init__()
-        policies = list(policies)
-        if not policies:
-            raise ValueError("StackedPolicy needs at least one policy, got 0")
-        for i, p in enumerate(policies):
-            if not (callable(getattr(p, "spec", None)) and hasattr(p, "weights") and hasattr(p, "biases")):
-                raise TypeError(f"StackedPolicy: policies[{i}] must be a PolicyNetwork, got {type(p).__name__}")
-        spec = policies[0].spec()
-        if any(p.spec() != spec for p in policies):
-            raise ValueError("all stacked policies must have the same architecture (spec)")
-        self._spec = spec
-        self.obs_dim, self.n_actions = spec["obs_dim"], spec["n_actions"]
-        self.activations = policies[0].activations
-        n_layers = len(policies[0].weights)
-        self.weights = nn.ParameterList(
-            [nn.Parameter(torch.stack([p.weights[i].detach() for p in policies])) for i in range(n_layers)]
-        )
-        self.biases = nn.ParameterList(
-            [nn.Parameter(torch.stack([p.biases[i].detach() for p in policies])) for i in range(n_layers)]
-        )
-
-    @property
-    def n_seeds(self) -> int:
-        return self.weights[0].shape[0]
-
-    def forward(self, obs):
-        """Logits, shape (S, B, n_actions), for observations of shape (S, B, obs_dim)."""
-        check_obs_size(obs.shape[-1], self.obs_dim)
-        return mlp(obs, list(zip(self.weights, self.biases)), stacked_linear, self.activations)
-
-    def probabilities(self, obs):
-        """Action probabilities, shape (S, B, n_actions)."""
-        return torch.softmax(self(obs), dim=-1)
-
-    def set_policy(self, k: int, policy: PolicyNetwork) -> None:
-        """Copy ``policy``'s weights into row k."""
-        with torch.no_grad():
-            for dst, src in zip(self.weights, policy.weights):
-                dst[k] = src
-            for dst, src in zip(self.biases, policy.biases):
-                dst[k] = src
-
-    def unstack(self, k: int) -> PolicyNetwork:
-        """Row k as a :class:`~cartpole_course.rl.PolicyNetwork` (a copy)."""
-        policy = PolicyNetwork(**self._spec)
-        with torch.no_grad():
-            for dst, src in zip(policy.weights, self.weights):
-                dst.copy_(src[k])
-            for dst, src in zip(policy.biases, self.biases):
-                dst.copy_(src[k])
-        return policy
 
 
 def check_seeds(seeds) -> list:

@@ -38,31 +38,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..task import CartPoleTask, make_task
+from ..system.task import CartPoleTask, make_task
+from .nets import StackedPolicy, sample_actions
 from .vecenv import CartPoleVecEnv, EpisodeBatch, UniformStreams, _check_num_envs
 
 __all__ = ["TEST_SEED", "Evaluation", "as_policy", "evaluate_policies", "sample_actions"]
 
 #: Test episode ``e`` starts from ``reset(seed=TEST_SEED + e)``: far from the training seeds 0, 1, ...
 TEST_SEED = 1_000_000
-
-
-def sample_actions(probs, u) -> np.ndarray:
-    """Categorical sample by inverse CDF: the first action whose cumulative probability exceeds ``u``.
-
-    Parameters
-    ----------
-    probs : ndarray, shape (..., n)
-        Action probabilities.
-    u : ndarray, shape (...)
-        Uniform [0, 1) numbers, one per sample.
-
-    Returns
-    -------
-    ndarray of int64, shape (...)
-    """
-    cdf = np.cumsum(probs, axis=-1)
-    return (cdf[..., :-1] <= np.asarray(u)[..., None]).sum(axis=-1).astype(np.int64)
 
 
 # ------------------------------------------------------------ the protocol
@@ -141,8 +124,6 @@ def _actions(policy: _Policy, obs, u, greedy, n_actions, index):
 def _stacked(policies):
     """One callable for several PolicyNetworks of one architecture: obs (P, E, d) -> probs (P, E, k)."""
     import torch
-
-    from .batched import StackedPolicy
 
     stack = StackedPolicy(policies)
 

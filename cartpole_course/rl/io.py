@@ -12,24 +12,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .nets import register_network, registered_networks
+
 __all__ = ["load_policies", "load_policy", "register_network", "save_policies", "save_policy"]
 
 FORMAT = 1
-_NETWORKS: dict = {}
-
-
-def register_network(cls):
-    """Class decorator: let :func:`load_policy` rebuild networks of this class (``cls(**spec)``)."""
-    if not callable(getattr(cls, "spec", None)):
-        raise TypeError(f"{cls.__name__} needs a spec() method to be saved and loaded")
-    _NETWORKS[cls.__name__] = cls
-    return cls
 
 
 def _known():
     from . import actor_critic, reinforce  # noqa: F401  (register PolicyNetwork, MLPPolicy, ValueNetwork)
 
-    return _NETWORKS
+    return registered_networks()
 
 
 def _entry(policy) -> dict:

@@ -32,7 +32,7 @@ import math
 import numpy as np
 from gymnasium.utils import seeding
 
-from ..task import CartPoleTask
+from ..system.task import CartPoleTask
 from .vecenv import UniformStreams
 
 __all__ = ["AcrobotLanes", "CartPoleLanes", "Lanes", "MountainCarLanes"]

@@ -5,7 +5,7 @@ loop, in that order. The policy draws the force from a Gaussian around a
 linear feedback, :math:`a = K s + \sigma\varepsilon`, :math:`\varepsilon \sim N(0, 1)`,
 so :math:`\nabla_K \log\pi(a \mid s) = \varepsilon\, s / \sigma`. The learner
 sees the cart-pole only through episodes of
-:class:`~cartpole_course.compare.linear.QuadraticTask` (states, forces and step
+:class:`~cartpole_course.control.quadratic_task.QuadraticTask` (states, forces and step
 costs; never the model). After M episodes it steps along the REINFORCE
 estimate of the gradient of the expected cost (Williams 1992; with the
 cost-to-go :math:`C_t = \sum_{t' \ge t} c_{t'}` and a baseline :math:`b_t`, the
@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..compare.linear import QuadraticTask
+from ..control.quadratic_task import QuadraticTask
 
 __all__ = ["LinearReinforceConfig", "LinearReinforceResult", "policy_gradient", "train"]
 

@@ -34,7 +34,7 @@ import numpy as np
 import torch
 
 from .batched import check_seeds
-from .evaluate import sample_actions
+from .nets import sample_actions
 from .runtime import progress_bar, torch_threads
 from .stacked import GymEnvs, MaskedAdam, PGResult, check_pg_config, run_evaluations, stacked_pair
 

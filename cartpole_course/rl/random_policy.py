@@ -73,7 +73,7 @@ def random_baseline(n_episodes: int = 1000, seed: int = TEST_SEED, *, record_sta
     EpisodeBatch
         ``lengths.mean()`` and ``lengths.std()`` are the baseline's numbers.
     """
-    from ..task import make_task
+    from ..system.task import make_task
 
     task = make_task(**task_kwargs)
     return evaluate_policies([RandomPolicy(task.n_actions)], n_episodes, seed, task=task,

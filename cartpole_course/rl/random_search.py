@@ -2,7 +2,7 @@ r"""Basic random search for a linear policy (Mania, Guy and Recht 2018), many se
 
 One file in the CleanRL manner: the configuration, the policy, the training
 loop, in that order. The policy is a gain, :math:`a = K s`, and the learner
-sees the cart-pole only through rollouts of :class:`~cartpole_course.compare.linear.QuadraticTask`
+sees the cart-pole only through rollouts of :class:`~cartpole_course.control.quadratic_task.QuadraticTask`
 (their costs; never the model). Each iteration draws N directions
 :math:`\delta_i` (standard normal, shape (4,)), plays :math:`K \pm \nu\delta_i`
 from one shared random start each, and moves along the directions that lowered
@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..compare.linear import QuadraticTask
+from ..control.quadratic_task import QuadraticTask
 
 __all__ = ["RandomSearchConfig", "RandomSearchResult", "train"]
 

@@ -39,13 +39,14 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..envs import ENV_ID
+from ..system.envs import ENV_ID
 from .._validate import positive_int
 from ..params import CartPoleParams
-from ..rewards import get_reward
-from ..task import CartPoleTask
-from .evaluate import TEST_SEED, evaluate_policies, sample_actions
-from .io import register_network
+from ..system.rewards import get_reward
+from ..system.task import CartPoleTask
+from .evaluate import TEST_SEED, evaluate_policies
+from .nets import ACTIVATIONS, PolicyNetwork, check_obs_size, init_layer, linear, mlp, sample_actions  # noqa: F401
+from .returns import reward_to_go
 from .runtime import progress_bar, torch_threads
 
 __all__ = [
@@ -158,124 +159,8 @@ class ReinforceConfig:
         return self.task.replace(max_episode_steps=self.eval_steps)
 
 
-# --------------------------------------------------------------- network
-def linear(x, weight, bias):
-    """``x @ weight.T + bias``, written as a product and a sum over the last axis.
-
-    A matrix-product kernel sums in an order that depends on the shapes, so the
-    batched trainer (weights with a leading seed axis) would round differently
-    from this single network; the elementwise form gives the same bits for
-    every batch shape (see :func:`cartpole_course.rl.batched.stacked_linear`).
-    """
-    return (x.unsqueeze(-2) * weight).sum(-1) + bias
-
-
-ACTIVATIONS = {"relu": torch.relu, "sigmoid": torch.sigmoid}
-
-
-def mlp(h, layers, linear_fn, activations=("relu", "sigmoid")):
-    """Apply ``[(weight, bias), ...]``, with ``activations[i]`` after hidden layer ``i`` (none after the last)."""
-    last = len(layers) - 1
-    for i, (w, b) in enumerate(layers):
-        h = linear_fn(h, w, b)
-        if i < last:
-            h = ACTIVATIONS[activations[i]](h)
-    return h
-
-
-def init_layer(fan_out: int, fan_in: int, generator) -> tuple:
-    """Weights and biases drawn as ``torch.nn.Linear`` draws them: U(-1/sqrt(fan_in), 1/sqrt(fan_in))."""
-    bound = 1.0 / math.sqrt(fan_in)
-    w = torch.empty(fan_out, fan_in).uniform_(-bound, bound, generator=generator)
-    b = torch.empty(fan_out).uniform_(-bound, bound, generator=generator)
-    return w, b
-
-
-@register_network
-class PolicyNetwork(nn.Module):
-    """Categorical policy: observation -> ReLU(hidden) [-> sigmoid(hidden)] -> action logits.
-
-    Parameters
-    ----------
-    obs_dim : int
-        Observation size (4, or 6 with the slide task's one-hot).
-    n_actions : int
-        Number of discrete actions.
-    hidden : int
-        Units per hidden layer.
-    extra_sigmoid_layer : bool
-        Insert a ``hidden`` x ``hidden`` layer with sigmoid activation after the
-        first hidden layer (report ``002``'s network for the slide task).
-    activation : {"relu", "sigmoid"}
-        Activation of the first hidden layer. Report ``002``'s slide network
-        replaces ReLU by sigmoid, so both its hidden layers are sigmoid.
-    generator : torch.Generator, optional
-        Draws the initial weights (layer by layer, weights then biases).
-    """
-
-    def __init__(self, obs_dim, n_actions=2, hidden=12, extra_sigmoid_layer=False, activation="relu", generator=None):
-        super().__init__()
-        if activation not in ACTIVATIONS:
-            raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
-        self.obs_dim = positive_int(obs_dim, "PolicyNetwork: obs_dim")
-        self.n_actions = positive_int(n_actions, "PolicyNetwork: n_actions")
-        self.hidden, self.extra_sigmoid_layer = positive_int(hidden, "PolicyNetwork: hidden"), bool(extra_sigmoid_layer)
-        self.activation = activation
-        self.activations = (activation, "sigmoid")
-        sizes = [self.obs_dim, self.hidden] + [self.hidden] * self.extra_sigmoid_layer + [self.n_actions]
-        layers = [init_layer(o, i, generator) for i, o in zip(sizes[:-1], sizes[1:])]
-        self.weights = nn.ParameterList([nn.Parameter(w) for w, _ in layers])
-        self.biases = nn.ParameterList([nn.Parameter(b) for _, b in layers])
-
-    def forward(self, obs):
-        """Action logits, shape (..., n_actions), for observations of shape (..., obs_dim)."""
-        check_obs_size(obs.shape[-1], self.obs_dim)
-        return mlp(obs, list(zip(self.weights, self.biases)), linear, self.activations)
-
-    def probabilities(self, obs):
-        """Action probabilities, shape (..., n_actions)."""
-        return torch.softmax(self(obs), dim=-1)
-
-    def spec(self) -> dict:
-        return {"obs_dim": self.obs_dim, "n_actions": self.n_actions, "hidden": self.hidden,
-                "extra_sigmoid_layer": self.extra_sigmoid_layer, "activation": self.activation}
-
-
-def check_obs_size(got: int, expected: int) -> None:
-    if got != expected:
-        hint = ""
-        if {got, expected} == {4, 6}:
-            hint = " (the slide task adds a 2-value one-hot to the 4 state values)"
-        raise ValueError(f"the policy expects observations of size {expected}, got size {got}{hint}")
-
-
 # ------------------------------------------------------------ the pieces
-def reward_to_go(rewards, gamma: float) -> np.ndarray:
-    r"""Discounted reward-to-go :math:`G_t = r_{t+1} + \gamma G_{t+1}`, with :math:`G_T = 0`.
-
-    Parameters
-    ----------
-    rewards : array_like, shape (..., T)
-        Rewards of the steps of an episode (zeros after the end are harmless).
-    gamma : float
-
-    Returns
-    -------
-    ndarray, shape (..., T), float64
-    """
-    r = np.asarray(rewards, dtype=np.float64)
-    if r.shape[-1] == 0:
-        return r.copy()
-    # The recursion run backwards in time, one step for the whole batch at a time: a product and a
-    # sum, each rounded once (the bits of scipy.signal.lfilter([1], [1, -gamma]) on the reversed
-    # rewards, which tests/test_rl_reinforce.py checks; scipy.signal takes 3 s to import).
-    out = np.empty_like(r)
-    acc = np.zeros(r.shape[:-1])
-    g = float(gamma)
-    for t in range(r.shape[-1] - 1, -1, -1):
-        acc = r[..., t] + g * acc
-        out[..., t] = acc
-    return out
+# the network (PolicyNetwork) and its layers are in nets.py, reward_to_go in returns.py: the other learners share them
 
 
 def normalize_returns(returns) -> np.ndarray:

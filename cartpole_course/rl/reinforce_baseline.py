@@ -33,8 +33,9 @@ import numpy as np
 import torch
 
 from .batched import check_seeds
-from .evaluate import TEST_SEED, evaluate_policies, sample_actions
-from .reinforce import reward_to_go
+from .evaluate import TEST_SEED, evaluate_policies
+from .nets import sample_actions
+from .returns import reward_to_go
 from .runtime import progress_bar, torch_threads
 from .stacked import GymEnvs, MaskedAdam, PGResult, check_pg_config, run_evaluations, stacked_pair
 

@@ -91,7 +91,7 @@ class SarsaEnvironment:
         """The single Gymnasium environment, without Gymnasium's step limit (the trainer truncates)."""
         import gymnasium
 
-        from .. import envs  # noqa: F401  (registers the course's cart-pole)
+        from ..system import envs  # noqa: F401  (registers the course's cart-pole)
 
         return gymnasium.make(self.env_id, max_episode_steps=-1)
 

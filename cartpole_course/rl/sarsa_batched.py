@@ -243,7 +243,7 @@ def evaluate_greedy(policies, n_episodes: int = 100, seed: int | None = None) ->
         raise ValueError(f"n_episodes must be an integer >= 1, got {n_episodes!r}")
     spec, coder = ENVIRONMENTS[first.env_id], first.coder
     if spec.env_id.startswith("cartpole_course/"):
-        from ..task import CartPoleTask
+        from ..system.task import CartPoleTask
 
         limit = CartPoleTask().max_episode_steps
     else:

@@ -28,7 +28,7 @@ import torch
 from torch import nn
 
 from .actor_critic import MLPPolicy, ValueNetwork
-from .batched import stacked_linear
+from .nets import stacked_linear
 from .evaluate import TEST_SEED, evaluate_policies
 
 __all__ = ["GymEnvs", "MaskedAdam", "PGResult", "StackedMLP", "check_pg_config", "run_evaluations", "stacked_pair"]

@@ -20,8 +20,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from ..task import make_task
-from ..rewards import Reward, default_reward
+from ..system.task import make_task
+from ..system.rewards import Reward, default_reward
 
 __all__ = ["CartPoleVecEnv", "EpisodeBatch", "UniformStreams", "spawn_seeds"]
 

@@ -1,0 +1,229 @@
+"""The reward-design chapter's claims table and figures, from the studies' numbers.
+
+The studies (:mod:`cartpole_course.experiments.rewards`) store, for every
+trained reward, ``summarise(runs)`` as their metrics and the per-run arrays in
+``results/NAME/LABEL.npz``. The functions here read those (stored, or live at
+a smaller budget) and never train.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...experiments.rewards import LEARN_WINDOW, SWEEP, X_BINS, pick_slider
+from ...rl.stats import mean_std_band, moving_average
+from .claims import Claim
+from .sources import REPORT001, REPORT001_TABLE1, REPORT002
+
+__all__ = ["as_arrays", "claims", "oscillation_table", "per_run_table", "plot_band", "plot_histograms",
+           "plot_run_histograms", "plot_runs", "plot_trace", "slide_table"]
+
+
+def as_arrays(summary: dict) -> dict:
+    """A study's summary with its per-run lists as float arrays (JSON null -> NaN)."""
+    out = {}
+    for k, v in summary.items():
+        if isinstance(v, list):
+            out[k] = np.array([np.nan if x is None else x for x in v], dtype=float)
+        else:
+            out[k] = v
+    return out
+
+
+def claims(summaries: dict, budgets: dict) -> list:
+    """The reports' reward-design claims beside ours: a list of :class:`~cartpole_course.chapters.claims.Claim`.
+
+    Parameters
+    ----------
+    summaries : dict
+        Study name -> {label: summary} (the stored metrics, or ``summarise`` of live runs).
+    budgets : dict
+        Study name -> Budget that produced them (a claim about long training
+        cannot be tested on a short budget, and says so).
+    """
+    out = []
+    s = {name: {label: as_arrays(v) for label, v in labels.items()} for name, labels in summaries.items()}
+    if "balance" in s:
+        b0, b1 = s["balance"]["x0=0"], s["balance"]["x0=-1"]
+        n = budgets["balance"].episodes
+        m0, m1 = np.median(b0["learned_at"]), np.median(b1["learned_at"])
+
+        def ep(m):
+            return f"> {n}" if m > n else f"{m:.0f}"
+
+        short = f"{n} training episodes are too few to test it"
+        out.append(Claim("001", "x0 = 0: a good policy by episode ~400", "~400", f"median {ep(m0)}",
+                         bool(m0 <= 1.25 * REPORT001["balance_learned_x0_0"]) if n >= 400 else None,
+                         "within 25 %" if n >= 400 else short))
+        out.append(Claim("001", "x0 = -1 learns more slowly", "~800 vs ~400", f"{ep(m1)} vs {ep(m0)}",
+                         bool(m1 > m0) if min(m0, m1) <= n else None,
+                         "median episode learned" if min(m0, m1) <= n else "neither learned within the budget"))
+        r0, r1 = np.median(b0["test_return"]), np.median(b1["test_return"])
+        target = REPORT001["balance_test_return"]
+        out.append(Claim("001", "test return ~333 (500 steps), both x0", "~333", f"{r0:.0f} / {r1:.0f}",
+                         bool(all(abs(r - target) <= 0.2 * target for r in (r0, r1))), "within 20 %"))
+        l0, l1 = np.median(b0["test_length"]), np.median(b1["test_length"])
+        out.append(Claim("001", "test episodes last 500 steps, both x0", "500", f"{l0:.0f} / {l1:.0f}",
+                         bool(min(l0, l1) >= 490), "median at least 490"))
+        d0, d1 = np.median(b0["median_distance"]), np.median(b1["median_distance"])
+        out.append(Claim("001", "the cart stays near x0 (the goal)", "-", f"|x - x0| {d0:.2f} / {d1:.2f} m",
+                         bool(max(d0, d1) < 0.5), "median distance below 0.5 m"))
+    if "oscillation" in s:
+        a, v2 = s["oscillation"]["oscillation"], s["oscillation"]["oscillation_v2"]
+        (ra, la_r), (rv, lv_r) = REPORT001_TABLE1["oscillation"], REPORT001_TABLE1["oscillation_v2"]
+        sa, sv = np.median(a["max_speed"]), np.median(v2["max_speed"])
+        out.append(Claim("001", "Alg. 2 reaches a higher top speed than v2", f"{ra:.2f} vs {rv:.2f} m/s",
+                         f"{sa:.2f} vs {sv:.2f} m/s", bool(sa > sv), "medians over runs"))
+        la, lv = np.median(a["test_length"]), np.median(v2["test_length"])
+        out.append(Claim("001", "Alg. 2's test episodes are shorter (of 1000)", f"{la_r:.0f} vs {lv_r:.0f}",
+                         f"{la:.0f} vs {lv:.0f}", bool(la < lv), "medians over runs"))
+        runs = budgets["oscillation"].seeds
+        out.append(Claim("001", "some Alg. 2 trainings fail completely", "some of 10",
+                         f"{a['failed_runs']} of {runs}", bool(a["failed_runs"] >= 1),
+                         "last tenth of training below 100 steps"))
+        ta, tv = np.median(a["turns"]), np.median(v2["turns"])
+        out.append(Claim("001", f"both make the cart turn after a {SWEEP:g} m sweep", "yes",
+                         f"{ta:.1f} / {tv:.1f} turns per test", bool(min(ta, tv) >= 1), "median at least 1"))
+        out.append(Claim("001", "v2's training curve is spikier", "-",
+                         f"{v2['spikiness']:.2f} vs {a['spikiness']:.2f}", bool(v2["spikiness"] > a["spikiness"]),
+                         "mean jump between episodes / mean return"))
+    if "biased" in s:
+        bz = s["biased"]["biased"]
+        w = np.median(bz["within_025"])
+        out.append(Claim("002", f"biased (C = {bz['target']:g}): the cart stays near C", "-",
+                         f"{100 * w:.0f} % of the time within 0.25 m", bool(w >= 0.5), "median run at least half"))
+    for name, tag in (("slide", "report's network"), ("slide_relu", "ReLU first layer")):
+        if name not in s:
+            continue
+        sb, sf = s[name]["best"], s[name]["final"]
+        last = sb["train_return_last_tenth"]
+        cv = float(np.std(last) / abs(np.mean(last)))
+        out.append(Claim("002", f"slide ({tag}): extreme variance between runs", "-",
+                         f"CV of final returns {cv:.2f}", bool(cv >= 0.5), "coefficient of variation at least 0.5"))
+        k = pick_slider(sb["trace_checkpoints"], sb["test_return"])
+        cps = sb["trace_checkpoints"][k]
+        sliding = bool(cps >= 4)
+        out.append(Claim("002", f"slide ({tag}): a trained policy slides end to end", "-",
+                         f"run {k}: {cps:.1f} checkpoints per test", sliding, "at least 4 per test episode"))
+        r2 = sb["trace_r2"][k]
+        out.append(Claim("002", f"slide ({tag}): x(t) like a harmonic oscillator", "-",
+                         "no oscillation" if np.isnan(r2) else f"run {k}: sine fit R² = {r2:.2f}",
+                         bool(sliding and r2 >= 0.8) if sliding else None,
+                         "R² at least 0.8" if sliding else "no run slides, so there is no oscillation to fit"))
+        sp = sb["trace_peak_speed"][k]
+        out.append(Claim("002", f"slide ({tag}): |x_dot| near 1.5 m/s", f"~{REPORT002['slide_speed']:g}",
+                         f"run {k}: {sp:.2f} m/s at x = 0",
+                         bool(abs(sp - REPORT002["slide_speed"]) <= 0.3) if sliding else None,
+                         "within 0.3 m/s" if sliding else "no run slides"))
+        full = sb["trace_full_length"][k]
+        out.append(Claim("002", f"slide ({tag}): 2500-step training holds for 3000", "yes",
+                         f"run {k}: {100 * full:.0f} % of tests reach 3000", bool(full >= 0.9), "at least 90 %"))
+        rb, rf = np.median(sb["test_return"]), np.median(sf["test_return"])
+        out.append(Claim("002", f"slide ({tag}): early stopping's best weights beat the final", "-",
+                         f"median test return {rb:.0f} vs {rf:.0f}", bool(rb > rf), "medians over runs"))
+    return out
+
+
+# --------------------------------------------------------------------- tables
+def per_run_table(columns: dict, rows) -> str:
+    """One line per quantity, one column per study label, each cell every run's value.
+
+    Parameters
+    ----------
+    columns : dict
+        Column title -> a summary (``as_arrays`` of a study's metrics).
+    rows : sequence of (key, label, fmt)
+        The summary's key, the line's label and a format for one value (``"{:.0f}"``).
+    """
+    width = 52
+    lines = [f"{'':26s}" + "".join(f"{title:>{width}s}" for title in columns)]
+    for key, label, fmt in rows:
+        cells = [" ".join(fmt.format(v) for v in np.ravel(summary[key])) for summary in columns.values()]
+        lines.append(f"{label:26s}" + "".join(f"{c:>{width}s}" for c in cells))
+    return "\n".join(lines)
+
+
+def oscillation_table(summaries: dict) -> str:
+    """Report 001's Table 1 (top speed, mean test length) beside the median and range over our runs.
+
+    ``summaries`` maps ``"oscillation"`` and ``"oscillation_v2"`` to their summaries.
+    """
+    lines = [f"{'':16s}{'max speed (m/s)':>36s}{'mean test length (of 1000)':>40s}",
+             f"{'':16s}{'report':>12s}{'ours: median [range]':>24s}{'report':>14s}{'ours: median [range]':>26s}"]
+    for name, label in (("oscillation", "Algorithm 2"), ("oscillation_v2", "v2")):
+        s, n = np.asarray(summaries[name]["max_speed"]), np.asarray(summaries[name]["test_length"])
+        lines.append(f"{label:16s}{REPORT001_TABLE1[name][0]:12.2f}{np.median(s):10.2f} [{s.min():.2f}, {s.max():.2f}]"
+                     f"{REPORT001_TABLE1[name][1]:14.1f}{np.median(n):10.0f} [{n.min():.0f}, {n.max():.0f}]")
+    return "\n".join(lines)
+
+
+def slide_table(summaries: dict, best_episodes: dict) -> str:
+    """Each slide run's best and final weights: test length, checkpoints per episode, sine fit.
+
+    Parameters
+    ----------
+    summaries : dict
+        Study name -> {"best": summary, "final": summary}.
+    best_episodes : dict
+        Study name -> each run's best training episode, shape (runs,).
+    """
+    lines = [f"{'':18s}{'run':>4s}{'best episode':>14s}{'weights':>9s}{'test length':>13s}"
+             f"{'checkpoints/episode':>21s}{'sine fit R²':>13s}{'period (s)':>12s}"]
+    for name, by_weights in summaries.items():
+        sb, sf = by_weights["best"], by_weights["final"]
+        for k in range(len(np.ravel(sb["test_length"]))):
+            for w, s in (("best", sb), ("final", sf)):
+                best_ep = best_episodes[name][k] if w == "best" else ""
+                lines.append(f"{name if k == 0 and w == 'best' else '':18s}{k:4d}{best_ep:>14}{w:>9s}"
+                             f"{s['test_length'][k]:13.0f}{s['trace_checkpoints'][k]:21.1f}"
+                             f"{s['trace_r2'][k]:13.2f}{s['trace_period'][k]:12.1f}")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------- plots
+def plot_run_histograms(ax, histograms, target=None, band=0.05):
+    """Each run's distribution of cart positions (runs, 96 counts in ``X_BINS``); ``target`` ± ``band`` shaded."""
+    for k, counts in enumerate(np.asarray(histograms)):
+        ax.stairs(counts / (counts.sum() * np.diff(X_BINS)), X_BINS, label=f"run {k}")
+    if target is not None:
+        ax.axvspan(target - band, target + band, color="k", alpha=0.15, lw=0)
+    ax.set_xlabel("cart position x (m), every test step")
+    ax.set_ylabel("density")
+    ax.legend(fontsize=7, ncol=2)
+
+def plot_band(ax, curves, window: int = LEARN_WINDOW, **kw):
+    """Mean ± std over runs of training curves (runs, episodes), as a moving average of ``window`` episodes."""
+    mean, std = mean_std_band(np.asarray(curves, dtype=float), window)
+    e = np.arange(1, mean.size + 1)
+    line, = ax.plot(e, mean, **kw)
+    ax.fill_between(e, mean - std, mean + std, color=line.get_color(), alpha=0.2, lw=0)
+    ax.set_xlabel("training episode")
+    return line
+
+
+def plot_runs(ax, curves, window: int = 20, **kw):
+    """Every run's training curve (moving average), one line each: the variance between trainings."""
+    for c in moving_average(np.asarray(curves, dtype=float), window):
+        ax.plot(np.arange(1, c.size + 1), c, lw=1, **kw)
+    ax.set_xlabel("training episode")
+
+
+def plot_histograms(ax, histograms, label=None, **kw):
+    """The pooled distribution of cart positions from per-run counts in ``X_BINS`` (runs, 96)."""
+    counts = np.asarray(histograms).sum(axis=0)
+    width = np.diff(X_BINS)
+    ax.stairs(counts / (counts.sum() * width), X_BINS, fill=True, alpha=0.55, label=label, **kw)
+    ax.set_xlabel("cart position x (m), every test step")
+    ax.set_ylabel("density")
+
+
+def plot_trace(ax, states, dt, checkpoints=None, seconds=None, **kw):
+    """x(t) of one episode's states (T + 1, 4); dotted lines at the slide task's checkpoints."""
+    states = np.asarray(states)
+    n = states.shape[0] if seconds is None else min(states.shape[0], int(round(seconds / dt)) + 1)
+    ax.plot(dt * np.arange(n), states[:n, 0], **kw)
+    for c in (() if checkpoints is None else np.ravel(checkpoints)):
+        ax.axhline(c, color="k", ls=":", lw=0.8)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("x (m)")
+    return n

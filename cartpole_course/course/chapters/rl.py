@@ -1,0 +1,263 @@
+"""The RL chapter's tables and figures: the variance study, report 002's Table 1, the claims.
+
+Everything here reads a :class:`~cartpole_course.experiments.rl_basics.VarianceStudy`
+(live, or stored in ``results/variance``) and plain arrays; nothing trains.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...experiments.rl_basics import VarianceStudy, first_reach
+from ...rl.stats import mean_std, mean_std_band, moving_average
+from .claims import Claim
+from .sources import REPORT001, REPORT002, REPORT002_TABLE1
+
+__all__ = ["baseline_claims", "plot_baseline", "plot_drift", "plot_separation", "plot_training_curves",
+           "plot_variance", "table1_text", "table_rows", "three_agent_range", "training_claims"]
+
+
+def table_rows(study: VarianceStudy, limit=200, budgets=(200, 300, 500), agents=3) -> list:
+    """Report 002 Table 1 from a study: ``agents`` different seeds per training budget.
+
+    Row ``i`` uses seeds ``i * agents, ..., i * agents + agents - 1`` after
+    ``budgets[i]`` training episodes (a seed trained for 200 episodes *is* its
+    longer run stopped at 200: the first episodes do not know how many
+    follow). Each agent's score is the mean ± std of its test runs.
+
+    Returns
+    -------
+    list of dict
+        ``budget``, ``agent`` (1, 2, ...), ``seed``, ``mean``, ``std``, ``average``
+        (the row's average across agents), ``report_mean``, ``report_std``,
+        ``report_average`` (report 002's numbers, when the budget is in its table).
+    """
+    rows = []
+    for i, budget in enumerate(budgets):
+        runs = study.checkpoint_scores(limit, budget)
+        seeds = list(range(i * agents, (i + 1) * agents))
+        means = [float(runs[s].mean()) for s in seeds]
+        report = REPORT002_TABLE1.get(budget)
+        for j, s in enumerate(seeds):
+            rm, rs = report[0][j] if report and j < len(report[0]) else (np.nan, np.nan)
+            rows.append({"budget": budget, "agent": j + 1, "seed": s, "mean": means[j],
+                         "std": float(mean_std(runs[s])[1]), "average": float(np.mean(means)),
+                         "report_mean": rm, "report_std": rs, "report_average": report[1] if report else np.nan})
+    return rows
+
+
+def table1_text(rows, all_agents, agree_rows, test_steps, eval_runs, agents=3) -> str:
+    """Report 002's Table 1 beside ours, as text: one line per agent, the row averages, all seeds as agents.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`table_rows`.
+    all_agents : dict
+        Training budget -> every seed's mean test-run score, shape (S,).
+    agree_rows : dict
+        Training budget -> whether the report's row average lies in our three-agent range
+        (:func:`three_agent_range`); printed in the last column.
+    test_steps, eval_runs : int
+        The test episodes' length and the number of runs per agent (for the header).
+    """
+    lines = [f"trained on 200-step episodes, tested on {test_steps} steps; agent = seed, "
+             f"run = greedy test episode ({eval_runs} runs per agent)", "",
+             f"{'episodes':>8s} {'agent':>5s} {'seed':>4s} | {'report 002':>15s} {'ours':>15s} | "
+             f"{'avg report':>10s} {'avg ours':>9s}  {'3-agent range (ours)':>21s}  agree?"]
+    for r in rows:
+        B = r["budget"]
+        tail = ""
+        if r["agent"] == 1:
+            lo, hi = three_agent_range(all_agents[B], agents)
+            tail = (f"{r['report_average']:10.2f} {r['average']:9.2f}  {lo:9.1f} to {hi:9.1f}  "
+                    f"{'yes' if agree_rows[B] else 'no'}")
+        lines.append(f"{B:8d} {r['agent']:5d} {r['seed']:4d} | {r['report_mean']:8.2f} ± {r['report_std']:5.2f} "
+                     f"{r['mean']:8.2f} ± {r['std']:5.2f} | {tail}")
+    lines += ["", f"all {len(next(iter(all_agents.values())))} seeds as agents (mean ± std over agents):"]
+    for B, s in all_agents.items():
+        lines.append(f"{B:8d} episodes: {s.mean():6.1f} ± {s.std(ddof=1):5.1f}, "
+                     f"{np.sum(s >= 475):2d}/{s.size} agents at 475 or more")
+    return "\n".join(lines)
+
+
+def three_agent_range(scores, agents=3, draws=20_000, seed=2, level=0.95):
+    """The central ``level`` range of the average of ``agents`` agents drawn from ``scores``."""
+    rng = np.random.default_rng(seed)
+    means = rng.choice(np.asarray(scores, dtype=float), size=(draws, agents)).mean(axis=1)
+    return tuple(np.quantile(means, [(1 - level) / 2, (1 + level) / 2]))
+
+
+def plot_variance(study: VarianceStudy, window: int = 20, baseline=None, axes=None):
+    """Mean ± std bands of the training curves per limit (left) and the spread of test scores (right)."""
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(10, 3.6), width_ratios=(2.2, 1), constrained_layout=True)
+    ax, ax2 = axes
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, T in enumerate(study.limits):
+        mean, std = mean_std_band(study.episode_returns[T], window)
+        ep = np.arange(1, mean.size + 1)
+        ax.plot(ep, mean, color=colors[i], label=f"trained on {T} steps ({len(study.seeds)} seeds)")
+        ax.fill_between(ep, mean - std, np.minimum(mean + std, T), color=colors[i], alpha=0.2, lw=0)
+        ax.axhline(T, color=colors[i], ls=":", lw=1)
+        scores = study.test_scores(T)
+        jitter = np.random.default_rng(i).uniform(-0.15, 0.15, scores.size)
+        ax2.plot(i + jitter, scores, "o", ms=4, color=colors[i], alpha=0.8)
+        ax2.plot([i - 0.3, i + 0.3], [scores.mean()] * 2, color="k", lw=1.5)
+    if baseline is not None:
+        ax.axhline(baseline, color="gray", ls="--", lw=1, label="random policy (mean)")
+    ax.set(xlabel="training episode", ylabel=f"return ({window}-episode mean)",
+           title="training: mean ± std over seeds")
+    ax.legend(loc="upper left", fontsize=8)
+    ax2.set_xticks(range(len(study.limits)), [f"trained on {T}" for T in study.limits])
+    ax2.set(xlim=(-0.6, len(study.limits) - 0.4), ylabel=f"mean test return ({study.test_steps} steps)",
+            title="final policies, one dot per seed")
+    return axes
+
+
+def baseline_claims(baseline, many) -> list:
+    """The reports' claims about the random policy, from about a thousand and from many episode lengths."""
+    baseline, many = np.asarray(baseline, dtype=float), np.asarray(many, dtype=float)
+    r84, r110 = REPORT001["random_average"], REPORT002["random_at_most"]
+    sem = baseline.std(ddof=1) / np.sqrt(baseline.size)
+    return [
+        Claim("001", "random policy: average reward 84", "84", f"mean {baseline.mean():.1f}",
+              bool(abs(baseline.mean() - r84) < 2 * sem), "a mean within 2 standard errors"),
+        Claim("001", "... the same 84 read as the maximum of a plot", "84",
+              f"max of the first {min(300, baseline.size)}: {baseline[:300].max():.0f}",
+              bool(abs(baseline[:300].max() - r84) <= 0.25 * r84),
+              "within 25 % of the longest of a few hundred episodes"),
+        Claim("002", f"random policy never above 110 ({baseline.size} episodes)", "110",
+              f"max {baseline.max():.0f}", bool(baseline.max() <= r110)),
+        Claim("002", f"... over {many.size} episodes", "110", f"max {many.max():.0f}", bool(many.max() <= r110)),
+    ]
+
+
+def training_claims(study: VarianceStudy, ci_episodes, table_agree) -> list:
+    """The reports' claims about trained agents, from the variance study.
+
+    Parameters
+    ----------
+    study : VarianceStudy
+    ci_episodes : DiffCI
+        200 against 500 training episodes (report 002's generalisation claim).
+    table_agree : dict
+        Training budget -> whether report 002's row average lies in our three-agent range.
+    """
+    s500, s200 = study.test_scores(500), study.test_scores(200)
+    reach = {T: first_reach(mean_std_band(study.episode_returns[T], 20)[0], 0.9 * T) for T in study.limits}
+    out = [
+        Claim("001", "trained agent: average reward 500", "500",
+              f"mean over seeds {s500.mean():.0f}, best {s500.max():.0f}", bool(s500.mean() >= 475),
+              "the mean over seeds reaches 475"),
+        Claim("001", "trained on 200 steps, tested on 500: 500", "500",
+              f"{np.sum(s200 >= 475)}/{s200.size} seeds reach 475", bool(np.mean(s200 >= 475) >= 0.5),
+              "at least half the seeds"),
+        Claim("001", "repeated trainings differ", "yes", f"final scores {s500.min():.0f} to {s500.max():.0f}",
+              bool(s500.max() - s500.min() > 100), "a spread of more than 100"),
+        Claim("002", "shorter limits stabilise sooner", "yes",
+              ", ".join(f"{T}: {'never' if reach[T] is None else reach[T] + 1}" for T in study.limits),
+              None if reach[200] is None else bool(reach[500] is None or reach[200] < reach[500]),
+              "episodes until the mean curve reaches 90 % of its limit" if reach[200] is not None
+              else "the 200-step curve never reaches 90 %"),
+    ]
+    if None in reach.values():
+        out.append(Claim("002", "... after episodes proportional to the limit", "yes", "500 never reaches 90 %",
+                         None, "not measurable: the 500-step mean curve never reaches 90 % of 500"))
+    else:
+        ratio = (reach[500] + 1) / (reach[200] + 1)
+        out.append(Claim("002", "... after episodes proportional to the limit", "x 2.5", f"ratio {ratio:.1f}",
+                         bool(1.5 <= ratio <= 4), "a ratio between 1.5 and 4"))
+    out += [
+        Claim("002", "Table 1 row averages", "3 rows",
+              f"{sum(table_agree.values())}/{len(table_agree)} in our 3-agent range",
+              bool(all(table_agree.values())), "every row inside the central 95 %"),
+        Claim("002", "more training episodes generalise better", "yes",
+              f"{ci_episodes.diff:+.0f}, 95 % CI [{ci_episodes.low:.0f}, {ci_episodes.high:.0f}]",
+              True if ci_episodes.low > 0 else (None if ci_episodes.high >= 0 else False),
+              "the interval excludes 0" if ci_episodes.low > 0 or ci_episodes.high < 0
+              else "the interval contains 0: the data cannot tell"),
+    ]
+    return out
+
+
+# --------------------------------------------------------------------- more plots
+def plot_baseline(lengths, mean, report_average, report_at_most, ax=None):
+    """Histogram of the random policy's episode lengths, with our mean and the reports' two numbers."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 2.8), constrained_layout=True)
+    lengths = np.asarray(lengths)
+    ax.hist(lengths, bins=np.arange(0, 115, 3), color="C7")
+    ax.axvline(mean, color="k", label=f"our mean, {mean:.1f}")
+    ax.axvline(report_average, color="C3", ls="--", label=f"report 001: average {report_average:g}")
+    ax.axvline(report_at_most, color="C0", ls=":", label=f"report 002: never above {report_at_most:g}")
+    ax.set(xlabel="episode length (steps) = return", ylabel="episodes",
+           title=f"random policy, {lengths.size} seeded test episodes")
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_training_curves(study: VarianceStudy, window: int = 20, baseline=None, highlight=(0, 1, 2), axes=None):
+    """Every seed's training curve (a ``window``-episode moving average), one panel per episode limit.
+
+    The seeds in ``highlight`` are drawn in colour, the mean over seeds in black,
+    and ``baseline`` (the random policy's mean) as a dashed line.
+    """
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        _, axes = plt.subplots(1, len(study.limits), figsize=(10, 3.4), constrained_layout=True)
+    for ax, T in zip(np.atleast_1d(axes), study.limits):
+        curves = moving_average(study.episode_returns[T], window)
+        ep = np.arange(1, curves.shape[1] + 1)
+        ax.plot(ep, curves.T, color="C7", lw=0.6, alpha=0.5)
+        for i, k in enumerate(highlight):
+            ax.plot(ep, curves[k], color=f"C{i}", lw=1.3, label=f"seed {k}")
+        ax.plot(ep, curves.mean(axis=0), color="k", lw=2, label=f"mean of {len(study.seeds)} seeds")
+        if baseline is not None:
+            ax.axhline(baseline, color="C3", ls="--", lw=1, label="random policy")
+        ax.set(xlabel="training episode", ylabel=f"return ({window}-episode mean)", ylim=(0, T * 1.05),
+               title=f"episodes truncated at {T} steps")
+    np.atleast_1d(axes)[0].legend(fontsize=8, loc="upper left")
+    return axes
+
+
+def plot_drift(positions, dt, train_steps, x_limit=2.4, title="", ax=None):
+    """Cart positions x(t) of several episodes (E, steps + 1), with the training episodes' end and the track."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 2.6), constrained_layout=True)
+    positions = np.atleast_2d(positions)
+    for xs in positions:
+        ax.plot(np.arange(xs.size) * dt, xs, lw=0.8, color="C0", alpha=0.6)
+    ax.axvline(train_steps * dt, color="k", ls=":", lw=1,
+               label=f"end of a training episode ({train_steps} steps)")
+    ax.axhline(x_limit, color="C3", lw=1)
+    ax.axhline(-x_limit, color="C3", lw=1, label="track limits")
+    ax.set(xlabel="time (s)", ylabel="cart position x (m)", title=title)
+    ax.legend(fontsize=8, loc="lower left")
+    return ax
+
+
+def plot_separation(sizes, rates, ax=None):
+    """How often an experiment of n seeds per configuration tells two configurations apart, per comparison.
+
+    ``rates`` maps a label to the fractions (one per entry of ``sizes``) from
+    :func:`~cartpole_course.rl.stats.separation_rate`.
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 3), constrained_layout=True)
+    for label, found in rates.items():
+        ax.plot(sizes, 100 * np.asarray(found), "o-", label=label)
+    ax.axhline(80, color="gray", ls=":", lw=1)
+    ax.set(xlabel="seeds per configuration", ylabel="experiments that tell them apart (%)", ylim=(0, 102),
+           xticks=list(sizes), title="how often a 95 % bootstrap interval excludes 0")
+    ax.legend(fontsize=8)
+    return ax

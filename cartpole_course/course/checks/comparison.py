@@ -1,0 +1,196 @@
+"""Checkers for the exercises of chapter 12, "Control against learning".
+
+Each checker calls the student's function through
+:func:`~cartpole_course.checks._core.call_student`, compares the answer with
+the package (:mod:`cartpole_course.compare`) on fixed, seeded inputs, and
+either prints ``✓ Exercise 12.N passed.`` or raises :class:`CheckFailed` with
+what was expected, what came back and a hint. The arena checks run the one
+harness (:func:`cartpole_course.compare.run`) on a few of the shared states,
+in a few seconds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._block import answers
+from ._core import CheckFailed, call_student, passed
+
+__all__ = ["gentle_gain", "heavy_pole_prediction", "paired_success_ci", "uncertain_length_choice"]
+
+#: Exercise 12.2's specification, on the first SPEC_EPISODES of the balance trial.
+SPEC = {"success": 1.0, "peak_force": 1.5, "centre": 0.95}
+SPEC_EPISODES = 100
+#: Exercise 12.3: the contestants whose fate under a doubled pole mass the student predicts.
+HEAVY = ("clamped LQR", "MPC", "LQR on 2 forces", "random")
+HEAVY_EPISODES = 100
+#: Exercise 12.4: the pole length is known to within ±30 %; the choice must balance at both ends.
+LENGTH_FACTORS = (0.7, 1.3)
+LENGTH_EPISODES = 100
+LENGTH_SUCCESS = 0.99
+
+
+def _pair(a, b, n_boot, seed):
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, a.size, size=(n_boot, a.size))
+    return np.quantile(b[idx].mean(axis=1) - a[idx].mean(axis=1), [0.025, 0.975])
+
+
+def _unpaired(a, b, n_boot, seed):
+    rng = np.random.default_rng(seed)
+    ia = rng.integers(0, a.size, size=(n_boot, a.size))
+    ib = rng.integers(0, b.size, size=(n_boot, b.size))
+    return np.quantile(b[ib].mean(axis=1) - a[ia].mean(axis=1), [0.025, 0.975])
+
+
+# -------------------------------------------------------------------- 12.1
+@answers()  # no package function returns a paired interval of a difference (the table's intervals are per row)
+def paired_success_ci(fn) -> None:
+    """Check ``fn(success_a, success_b, n_boot, seed) -> (low, high)``: a paired bootstrap over shared states."""
+    ex = "12.1"
+    hint = ("both contestants met the same states, so resample the states once and use the same resampled "
+            "indices for a and b: idx = rng.integers(0, E, size=(n_boot, E)) with rng = "
+            "np.random.default_rng(seed), then the 2.5 % and 97.5 % quantiles (np.quantile) of "
+            "mean(b[idx]) - mean(a[idx]) along each resample.")
+    rng = np.random.default_rng(121)
+    E = 400
+    common = rng.random(E)
+    cases = [((common < 0.90), (common < 0.93)), ((rng.random(E) < 0.5), (rng.random(E) < 0.55)),
+             ((common < 0.2), (common < 0.2))]
+    for a, b in cases:
+        for n_boot, seed in ((1000, 0), (500, 7)):
+            got = call_student(fn, a.copy(), b.copy(), n_boot, seed, exercise=ex)
+            try:
+                low, high = (float(v) for v in got)
+            except (TypeError, ValueError):
+                raise CheckFailed(f"Exercise {ex}: return two numbers (low, high), got {got!r}. Hint: {hint}") \
+                    from None
+            want = _pair(a.astype(float), b.astype(float), n_boot, seed)
+            if np.allclose([low, high], want, rtol=1e-9, atol=1e-12):
+                continue
+            remark = ""
+            if np.allclose([low, high], _unpaired(a.astype(float), b.astype(float), n_boot, seed), atol=1e-12):
+                remark = ("You resampled a and b independently; that throws away the pairing, and the interval "
+                          "comes out much wider than the states allow. ")
+            elif np.allclose([low, high], -want[::-1], atol=1e-12):
+                remark = "Your interval is for a - b; the exercise asks for b - a. "
+            raise CheckFailed(f"Exercise {ex}: for {E} states with success rates {a.mean():.3f} (a) and "
+                              f"{b.mean():.3f} (b), n_boot = {n_boot}, seed = {seed}:\n  expected: "
+                              f"({want[0]:.5f}, {want[1]:.5f})\n  got:      ({low:.5f}, {high:.5f})\n"
+                              f"Hint: {remark}{hint}")
+    return passed(ex, "Your paired interval resamples the shared starts once for both contestants.")
+
+
+# -------------------------------------------------------------------- 12.2
+def _spec_result(K):
+    from ...compare import ForcePolicy, balance_trial, run
+    from ...system.simulate import linear_policy
+
+    ep = run(ForcePolicy(linear_policy(K)), balance_trial(SPEC_EPISODES))
+    return {"success": float(ep.success.mean()), "peak_force": float(ep.peak_force.max()),
+            "centre": float(ep.centre_fraction[ep.success].mean()) if ep.success.any() else 0.0}
+
+
+@answers()  # a design to a specification: no package function returns a gain that meets it
+def gentle_gain(fn) -> None:
+    """Check ``fn() -> K (4,)``: a gain that meets the gentle-controller specification in the arena."""
+    ex = "12.2"
+    hint = ("start from lqr.dlqr_gain(Ts, Ta, Q, R) on the arena's model and trade effort for speed: a "
+            "larger R asks for smaller forces, a larger weight on x keeps the cart near the centre. "
+            "Run your gain with cartpole_course.compare.run on balance_trial(100) and look at peak_force and "
+            "centre_fraction before you submit.")
+    K = call_student(fn, exercise=ex)
+    try:
+        k = np.asarray(K, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise CheckFailed(f"Exercise {ex}: return a gain of 4 numbers, got {K!r}. Hint: {hint}") from None
+    if k.shape != (4,) or not np.all(np.isfinite(k)):
+        raise CheckFailed(f"Exercise {ex}: return a gain of 4 finite numbers (a = K s), got shape {k.shape}. "
+                          f"Hint: {hint}")
+    got = _spec_result(k)
+    problems = []
+    if got["success"] < SPEC["success"]:
+        problems.append(f"it balances {100 * got['success']:.0f} % of the {SPEC_EPISODES} starts (wanted 100 %)")
+    if got["peak_force"] > SPEC["peak_force"]:
+        problems.append(f"its peak force is {got['peak_force']:.2f} N (wanted at most {SPEC['peak_force']:g} N)")
+    if got["centre"] < SPEC["centre"]:
+        problems.append(f"the cart is within 0.25 m of the centre {100 * got['centre']:.1f} % of the time "
+                        f"(wanted at least {100 * SPEC['centre']:.0f} %)")
+    if problems:
+        sign = " The sign convention is a = K s (the LQR chapter's); python-control's gain enters as -K." \
+            if got["success"] == 0 else ""
+        raise CheckFailed(f"Exercise {ex}: your gain {np.round(k, 3).tolist()} misses the specification: "
+                          + "; ".join(problems) + f".{sign} Hint: {hint}")
+    return passed(ex, f"Peak force {got['peak_force']:.2f} N, near the centre {100 * got['centre']:.1f} % of "
+                      f"the time, every start balanced.")
+
+
+# -------------------------------------------------------------------- 12.3
+def heavy_pole_truth() -> dict:
+    """Whether each of :data:`HEAVY` balances at least 95 % of the first starts with the pole mass doubled."""
+    from ...compare import CHANGES, Plant, balance_trial, build_contestants, changed_plant, run
+
+    plant = changed_plant(Plant(), CHANGES[0], 2.0)
+    contestants, _ = build_contestants(names=HEAVY)
+    trial = balance_trial(HEAVY_EPISODES)
+    return {c.name: bool(run(c, trial, plant).success.mean() >= 0.95) for c in contestants}
+
+
+@answers("cartpole_course.checks.comparison.heavy_pole_truth")
+def heavy_pole_prediction(fn) -> None:
+    """Check ``fn() -> {name: bool}``: which contestants still balance with the pole mass doubled."""
+    ex = "12.3"
+    hint = ("a heavier pole falls with the same angular acceleration per unit of angle here (the pole's mass "
+            "hardly enters g / l), but the cart needs more force to move it; ask which contestants' forces "
+            "change with the model, which have margin below the 10 N limit, and what a gain designed for "
+            "the nominal pole does when the pole is twice as heavy. Then run them with "
+            "compare.changed_plant(Plant(), compare.CHANGES[0], 2.0).")
+    got = call_student(fn, exercise=ex)
+    if not isinstance(got, dict) or set(got) != set(HEAVY):
+        raise CheckFailed(f"Exercise {ex}: return a dict with one True/False per contestant {list(HEAVY)}, "
+                          f"got {got!r}. Hint: {hint}")
+    truth = heavy_pole_truth()
+    wrong = [n for n in HEAVY if bool(got[n]) != truth[n]]
+    if wrong:
+        raise CheckFailed(f"Exercise {ex}: your prediction is wrong for {', '.join(wrong)} (expected "
+                          + ", ".join(f"{n}: {truth[n]}" for n in wrong) + f"). Hint: {hint}")
+    return passed(ex, "Your prediction matches the arena: " + ", ".join(f"{n} {'survives' if truth[n] else 'fails'}"
+                                                                        for n in HEAVY) + ".")
+
+
+# -------------------------------------------------------------------- 12.4
+@answers()  # a choice to defend: the checker runs it; no package function makes the choice
+def uncertain_length_choice(fn) -> None:
+    """Check ``fn() -> name``: a registered contestant that balances with the pole length 30 % off either way."""
+    from ...compare import ENTRIES, Plant, balance_trial, build_contestants, run
+
+    ex = "12.4"
+    hint = ("read the pole-length panel of the chapter's robustness figure: which rows stay at 100 % from x0.71 "
+            "to x1.41 without being redesigned? A row that ignores the actuator limit (the plain LQR) is not a "
+            "robot you can build, and a row that already fails some nominal starts will not do better on a "
+            "robot it never saw.")
+    name = call_student(fn, exercise=ex)
+    known = [e.name for e in ENTRIES]
+    if not isinstance(name, str) or name not in known:
+        raise CheckFailed(f"Exercise {ex}: return the name of one contestant of the registry, one of {known}; "
+                          f"got {name!r}. Hint: {hint}")
+    built, missing = build_contestants(names=[name])
+    if missing:
+        raise CheckFailed(f"Exercise {ex}: {name} cannot play here ({missing[0].reason}); choose a row that "
+                          f"the leader table shows. Hint: {hint}")
+    contestant = built[0]
+    if contestant.ideal_actuator:
+        raise CheckFailed(f"Exercise {ex}: {name} ignores the actuator's ±10 N limit (it is the table's reference "
+                          f"row, not a controller for this robot). Hint: {hint}")
+    trial = balance_trial(LENGTH_EPISODES)
+    rates = {}
+    for f in LENGTH_FACTORS:
+        plant = Plant().replace(length=Plant().params.length * f)
+        rates[f] = float(run(contestant, trial, plant).success.mean())
+        if rates[f] < LENGTH_SUCCESS:  # one end is enough to fail
+            raise CheckFailed(f"Exercise {ex}: {name}, designed or trained for the nominal pole, balances "
+                              f"{100 * rates[f]:.0f} % of the first {LENGTH_EPISODES} starts with the length x{f:g} "
+                              f"(wanted at least {100 * LENGTH_SUCCESS:.0f} % at both ends, x"
+                              + " and x".join(f"{v:g}" for v in LENGTH_FACTORS) + f"). Hint: {hint}")
+    return passed(ex, f"{name} balances " + " and ".join(f"{100 * rates[f]:.0f} % at x{f:g}" for f in LENGTH_FACTORS)
+                  + " of the starts without knowing the length; now defend it in words.")

@@ -1,0 +1,431 @@
+"""Checkers for the exercises of chapter 8, "Reward design".
+
+Each checker calls the student's function through
+:func:`~cartpole_course.checks._core.call_student`, compares the answer with the
+package's rewards (:mod:`cartpole_course.rewards`) and either prints
+``✓ Exercise 8.N passed.`` or raises :class:`CheckFailed` with what was
+expected, what came back and a hint. The last one trains a short, seeded
+REINFORCE run with the student's reward (a few seconds, the same result every
+time).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._core import CheckFailed, NotAttempted, call_student, compare_arrays, passed
+from ._block import answers
+
+__all__ = ["balance_reward", "oscillation_reward", "slide_step", "right_side_reward"]
+
+
+def _then(remark: str, hint: str) -> str:
+    """A specific remark, then the general hint (as a new sentence)."""
+    return f"{remark} {hint[:1].upper()}{hint[1:]}"
+
+
+def _call(fn, *args, exercise, hint, **kwargs):
+    """:func:`call_student`, with the hint (and a word on the usual cause) added when the code crashes."""
+    try:
+        return call_student(fn, *args, exercise=exercise, **kwargs)
+    except NotAttempted:
+        raise
+    except CheckFailed as exc:
+        cause = exc.__cause__
+        if cause is None:  # a failure of a checker inside, already explained
+            raise
+        remark = ""
+        if isinstance(cause, ValueError) and "ambiguous" in str(cause):
+            remark = (" An `if` on a whole array is ambiguous: the rewards are computed for a batch, so "
+                      "choose values elementwise with np.where(condition, a, b).")
+        elif isinstance(cause, IndexError):
+            remark = (" Index the components of a batch of states with [..., i] (next_state[..., 0] is every "
+                      "position), not with [i] (next_state[0] is the first transition).")
+        raise CheckFailed(f"{exc}.{remark} Hint: {hint}") from cause
+
+
+def _as_array(got, shape, *, exercise, what, hint):
+    """``got`` as a float array of ``shape``, or a readable failure."""
+    try:
+        arr = np.asarray(got, dtype=float)
+    except (TypeError, ValueError):
+        raise CheckFailed(f"Exercise {exercise}: {what} should be numbers, got {got!r}. Hint: {hint}") from None
+    if arr.shape != tuple(shape):
+        extra = ""
+        if arr.shape == () and shape:
+            extra = " You returned one number: index with [..., 0] (not [0]) so that every row gets its reward."
+        elif arr.ndim >= 1 and arr.shape[-1] == 4:
+            extra = (" Did you index rows instead of components? next_state[0] is the first transition; "
+                     "its position is next_state[..., 0].")
+        raise CheckFailed(f"Exercise {exercise}: {what} should have shape {tuple(shape)}, got shape "
+                          f"{arr.shape}.{extra} Hint: {hint}")
+    return arr
+
+
+def _first_mismatch(got, expected, candidates, hint):
+    """The hint, led by the remark of the first candidate mistake that ``got`` reproduces."""
+    if np.allclose(got, expected, rtol=1e-9, atol=1e-12):
+        return hint
+    for wrong, remark in candidates:
+        if np.allclose(got, wrong, rtol=1e-9, atol=1e-12):
+            return _then(remark, hint)
+    return hint
+
+
+def _random_transitions(rng, shape, scale=(1.2, 1.5, 0.15, 1.0)):
+    state = rng.normal(scale=scale, size=(*shape, 4))
+    next_state = rng.normal(scale=scale, size=(*shape, 4))
+    return state, np.zeros(shape, dtype=np.int64), next_state
+
+
+# --------------------------------------------------------------------- 9.1
+@answers("cartpole_course.rewards.balance_reward", "cartpole_course.rewards.get_reward")
+def balance_reward(fn) -> None:
+    """Check ``fn(state, action, next_state, x0=0.0) -> reward (...)`` against report 001's Algorithm 1."""
+    from ...system.rewards import balance_reward as reference
+
+    ex = "9.1"
+    hint = ("the reward is 1 - 0.5 |x - x0| - |theta| - 0.1 |x_dot|, taken from next_state (the state "
+            "the step reached), for every row: x = next_state[..., 0], x_dot = next_state[..., 1], "
+            "theta = next_state[..., 2]; use np.abs.")
+    prev = np.array([[2.0, 2.0, 0.2, 1.0], [0.0, -1.0, 0.0, 0.5]])
+    hand = np.array([[0.5, -1.0, 0.1, 0.3], [-1.2, 0.4, -0.05, 0.0]])
+    # by hand, x0 = 0:  1 - 0.5 * 0.5 - 0.1 - 0.1 * 1.0 = 0.55  and  1 - 0.5 * 1.2 - 0.05 - 0.1 * 0.4 = 0.31
+    #          x0 = -1: 1 - 0.5 * 1.5 - 0.1 - 0.1 * 1.0 = 0.05  and  1 - 0.5 * 0.2 - 0.05 - 0.1 * 0.4 = 0.81
+    label = "the transitions to [0.5, -1, 0.1, 0.3] and [-1.2, 0.4, -0.05, 0]"
+    cases = [(f"{label} with x0 = 0", prev, hand, 0.0, np.array([0.55, 0.31])),
+             (f"{label} with x0 = -1", prev, hand, -1.0, np.array([0.05, 0.81]))]
+    rng = np.random.default_rng(81)
+    for shape, x0 in (((50,), 0.0), ((50,), -1.0), ((3, 5), 0.7)):
+        s, _, s2 = _random_transitions(rng, shape)
+        cases.append((f"a batch of shape {shape} with x0 = {x0:g}", s, s2, x0, reference(s, None, s2, x0=x0)))
+    for label, s, s2, x0, expected in cases:
+        a = np.zeros(s.shape[:-1], dtype=np.int64)
+        got = _call(fn, s.copy(), a, s2.copy(), x0=x0, exercise=ex, hint=hint)
+        what = f"the reward of {label}"
+        g = _as_array(got, expected.shape, exercise=ex, what=what, hint=hint)
+        x, v, th = s2[..., 0], s2[..., 1], s2[..., 2]
+        candidates = [
+            (reference(s2, None, s, x0=x0), "your reward uses `state` (before the step); use `next_state`."),
+            (1 - 0.5 * np.abs(x + x0) - np.abs(th) - 0.1 * np.abs(v),
+             "the sign of x0 is flipped: the distance to the target is |x - x0|."),
+            (1 - 0.5 * np.abs(x - x0) - np.abs(th), "the velocity term -0.1 |x_dot| is missing."),
+            (1 - 0.5 * np.abs(x - x0) - np.abs(th) - 0.1 * np.abs(s2[..., 3]),
+             "the last term uses theta_dot (index 3); it is the cart's velocity x_dot (index 1)."),
+            (1 - 0.5 * (x - x0) - th - 0.1 * v, "take absolute values: a deviation on either side is penalised."),
+        ]
+        compare_arrays(g, expected, exercise=ex, what=what, hint=_first_mismatch(g, expected, candidates, hint),
+                       rtol=1e-9, atol=1e-12)
+    return passed(ex, f"Your reward matches report 001's Algorithm 1 on {len(cases)} cases, two by hand.")
+
+
+# --------------------------------------------------------------------- 9.2
+#: Hand-computed transitions of Exercise 9.2: (label, previous x_dot, next state, reward).
+OSCILLATION_CASES = (
+    ("a reversal (x_dot 0.5 -> -0.4)", 0.5, (0.3, -0.4, 0.05, 0.0), 1.0 + 0.4 - 0.05),
+    ("no reversal (x_dot 0.5 -> 0.4)", 0.5, (0.3, 0.4, 0.05, 0.0), 0.1 + 0.4 - 0.05),
+    ("a large angle (theta = 0.15 > 0.1)", 0.5, (0.0, 0.4, 0.15, 0.0), 0.1 + 0.4 - 2 * 0.15),
+    ("a negative large angle (theta = -0.12)", -0.3, (0.0, -0.4, -0.12, 0.0), 0.1 + 0.4 - 2 * 0.12),
+    ("the right edge (x = 2.2)", 0.5, (2.2, 0.4, 0.0, 0.0), 0.1 + 0.4 - 3 * 0.2),
+    ("the left edge (x = -2.3) with a reversal", 0.5, (-2.3, -0.4, 0.0, 0.0), 1.0 + 0.4 - 3 * 0.3),
+    ("a start from rest (x_dot 0 -> -0.4): not a reversal", 0.0, (0.0, -0.4, 0.0, 0.0), 0.1 + 0.4),
+    ("a stop (x_dot 0.4 -> 0): not a reversal", 0.4, (0.0, 0.0, 0.0, 0.0), 0.1),
+)
+
+
+@answers("cartpole_course.rewards.oscillation_reward", "cartpole_course.rewards.get_reward")
+def oscillation_reward(fn) -> None:
+    """Check ``fn(state, action, next_state) -> reward (...)`` against report 001's Algorithm 2."""
+    from ...system.rewards import oscillation_reward as reference
+
+    ex = "9.2"
+    hint = ("with x, x_dot, theta from next_state and the previous velocity state[..., 1]: the angle "
+            "penalty is |theta|, doubled when |theta| > 0.1; the direction term is 1 when the two "
+            "velocities have strictly opposite signs (product < 0) and 0.1 otherwise; add |x_dot|; "
+            "subtract 3 (|x| - 2) when |x| > 2. Use np.where, not `if`, so that a batch works.")
+    n = len(OSCILLATION_CASES)
+    prev = np.zeros((n, 4))
+    prev[:, 1] = [c[1] for c in OSCILLATION_CASES]
+    prev[:, 0] = 1.0  # the previous position and angle do not matter
+    prev[:, 2] = 0.3
+    nxt = np.array([c[2] for c in OSCILLATION_CASES])
+    hand = np.array([c[3] for c in OSCILLATION_CASES])
+    rng = np.random.default_rng(82)
+    s, _, s2 = _random_transitions(rng, (200,), scale=(1.6, 1.0, 0.12, 1.0))
+    s2[:20, 1] = 0.0  # some exact zeros
+    batches = [("the hand-computed transitions", prev, nxt, hand),
+               ("a random batch of 200 transitions", s, s2, reference(s, None, s2))]
+    for label, p, q, expected in batches:
+        got = _call(fn, p.copy(), np.zeros(len(p), dtype=np.int64), q.copy(), exercise=ex, hint=hint)
+        g = _as_array(got, expected.shape, exercise=ex, what=f"the rewards of {label}", hint=hint)
+        if np.allclose(g, expected, rtol=1e-9, atol=1e-12):
+            continue
+        bad = np.flatnonzero(~np.isclose(g, expected, rtol=1e-9, atol=1e-12))
+        remark = _oscillation_diagnosis(p, q, g, expected)
+        if label.startswith("the hand"):
+            lines = [f"  {OSCILLATION_CASES[i][0]}: expected {expected[i]:.4f}, got {g[i]:.4f}" for i in bad]
+            raise CheckFailed(f"Exercise {ex}: {len(bad)} of {n} hand-computed rewards are not right:\n"
+                              + "\n".join(lines) + "\nHint: " + (_then(remark, hint) if remark else hint))
+        compare_arrays(g, expected, exercise=ex, what=f"the rewards of {label}",
+                       hint=_then(remark, hint) if remark else hint, rtol=1e-9, atol=1e-12)
+    return passed(ex, f"Your reward matches report 001's Algorithm 2 on {n} hand-computed transitions "
+                      "and a random batch.")
+
+
+def _oscillation_diagnosis(prev, nxt, got, expected) -> str:
+    x, v, th = nxt[..., 0], nxt[..., 1], nxt[..., 2]
+    pv = prev[..., 1]
+    ang = np.where(np.abs(th) > 0.1, 2.0, 1.0) * np.abs(th)
+    edge = np.where(np.abs(x) > 2.0, 3.0 * (np.abs(x) - 2.0), 0.0)
+    d = np.where(pv * v < 0, 1.0, 0.1)
+    variants = [
+        (np.where(pv * v <= 0, 1.0, 0.1) + np.abs(v) - ang - edge,
+         "a velocity of exactly zero is not a change of direction: test prev_x_dot * x_dot < 0, not <= 0."),
+        (d + np.abs(v) - np.abs(th) - edge, "the angle penalty is doubled when |theta| > 0.1."),
+        (d + np.abs(v) - 2 * np.abs(th) - edge, "the angle penalty is doubled only when |theta| > 0.1."),
+        (d + np.abs(v) - ang, "the edge penalty 3 (|x| - 2) for |x| > 2 is missing."),
+        (d + np.abs(v) - ang - np.where(x > 2.0, 3.0 * (x - 2.0), 0.0),
+         "the edge penalty applies at both ends of the track: use |x|."),
+        (d + np.abs(pv) - ang - edge, "the speed term is the new velocity |next_state[..., 1]|."),
+        (np.where(pv * v < 0, 1.0, 0.0) + np.abs(v) - ang - edge, "without a reversal the direction term is 0.1."),
+    ]
+    for wrong, remark in variants:
+        if np.allclose(got, wrong, rtol=1e-9, atol=1e-12) and not np.allclose(wrong, expected):
+            return remark
+    return ""
+
+
+# --------------------------------------------------------------------- 9.3
+def _slide_trajectories(checkpoints, tolerance, steps=240):
+    """Cart positions, shape (steps, 3), that visit the checkpoints in turn.
+
+    With a tolerance of 0.25 the first trajectory is a triangle wave in steps of
+    0.25 m: its turning points are exactly ``tolerance`` away from the outer
+    checkpoints (exact in floating point), where ``<=`` and ``<`` differ.
+    """
+    lo, hi = float(min(checkpoints)), float(max(checkpoints))
+    t = np.arange(steps)
+    wave = 0.5 * (lo + hi) - 0.525 * (hi - lo) * np.sin(2 * np.pi * t / 80.0)
+    xs = np.stack([wave, np.roll(wave, 13), np.clip(0.9 * wave, -2.3, 2.3)], axis=1)
+    if tolerance == 0.25:
+        ramp = np.concatenate([-0.25 * np.arange(4), -0.5 + 0.25 * np.arange(6), 0.5 - 0.25 * np.arange(6)])
+        xs[:, 0] = np.resize(ramp, steps)  # 0, -0.25, -0.5, -0.75 (reached), -0.5, ..., 0.75 (reached), ...
+    return xs
+
+
+@answers(
+    "cartpole_course.rewards.slide_reward",
+    "cartpole_course.rewards.SlideReward.step",
+    "cartpole_course.rewards.SlideReward.extras",
+    "cartpole_course.rewards.SlideReward.__call__",
+    "cartpole_course.rewards.get_reward",
+)
+def slide_step(fn) -> None:
+    """Check ``fn(next_state, k, checkpoints, tolerance) -> (reward, new_k, one_hot)``
+    step by step along trajectories, against :class:`cartpole_course.rl.SlideReward`."""
+    from ...system.rewards import SlideReward
+
+    ex = "9.3"
+    hint = ("compute Eq. 3 with the checkpoint C_k the cart is heading for (k before the switch, so the "
+            "step that reaches it gets the +500); a checkpoint is reached when |C_k - x| <= tolerance; "
+            "then k moves on to (k + 1) % len(checkpoints); the one-hot has a 1 in column new_k.")
+    cases = [((-1.8, 1.8), 0.05), ((-1.0, 1.0), 0.25), ((-1.5, 0.0, 1.5), 0.1)]
+    checked = switches = 0
+    for cps, tol in cases:
+        ref = SlideReward(cps, tol)
+        xs = _slide_trajectories(cps, tol)
+        T, N = xs.shape
+        k_ref = ref.reset(N)
+        k = k_ref.copy()
+        for t in range(T):
+            s2 = np.zeros((N, 4))
+            s2[:, 0] = xs[t]
+            s2[:, 1] = 0.8 * np.cos(t / 7.0) * np.arange(1, N + 1)  # the speed bonus changes too
+            s = np.zeros((N, 4))
+            r_exp, k_next = ref.step(s, np.zeros(N, dtype=np.int64), s2, k_ref)
+            h_exp = ref.extras(k_next)
+            got = _call(fn, s2.copy(), k.copy(), cps, tol, exercise=ex, hint=hint)
+            if not (isinstance(got, tuple) and len(got) == 3):
+                raise CheckFailed(f"Exercise {ex}: slide_step should return three things, (reward, new_k, "
+                                  f"one_hot); got {type(got).__name__}. Hint: {hint}")
+            where = (f"at step {t} (checkpoints {list(cps)}, tolerance {tol}; x = {np.round(xs[t], 3).tolist()}, "
+                     f"k = {k.tolist()})")
+            r = _as_array(got[0], (N,), exercise=ex, what=f"the reward {where}", hint=hint)
+            k_new = _as_array(got[1], (N,), exercise=ex, what=f"new_k {where}", hint=hint)
+            h = _as_array(got[2], (N, len(cps)), exercise=ex, what=f"the one-hot {where}", hint=hint)
+            this_hint = hint
+            if not np.allclose(r, r_exp, rtol=1e-9, atol=1e-9):
+                late = ref(s, None, s2, k_next)
+                if not np.array_equal(k_next, k_ref) and np.allclose(r, late, rtol=1e-9, atol=1e-9):
+                    this_hint = _then("your reward uses the checkpoint after the switch, so reaching a "
+                                      "checkpoint never pays the +500: compute the reward first.", hint)
+                elif np.any(np.isclose(np.abs(r - r_exp), 500.0)):
+                    this_hint = _then("the +500 bonus is wrong here: reached means |C_k - x| <= tolerance "
+                                      "(<=, not <).", hint)
+            compare_arrays(r, r_exp, exercise=ex, what=f"the reward {where}", hint=this_hint, rtol=1e-9, atol=1e-9)
+            if not np.array_equal(k_new, k_next):
+                this_hint = hint
+                moved = k_next != k_ref
+                if np.array_equal(k_new, k_ref) and moved.any():
+                    this_hint = _then("the cart reached its checkpoint but k did not move on.", hint)
+                elif len(cps) > 2 and np.array_equal(k_new, np.where(moved, 1 - k_ref, k_ref)):
+                    this_hint = _then("with three checkpoints `1 - k` is not the next one: use "
+                                      "(k + 1) % len(checkpoints).", hint)
+                elif np.any(k_new >= len(cps)):
+                    this_hint = _then("k must wrap around to 0 after the last checkpoint: use % len(checkpoints).",
+                                      hint)
+                raise CheckFailed(f"Exercise {ex}: new_k {where} is not right.\n  expected: {k_next.tolist()}\n"
+                                  f"  got:      {k_new.astype(int).tolist()}\nHint: {this_hint}")
+            if not np.array_equal(h, h_exp):
+                this_hint = hint
+                if np.array_equal(h, ref.extras(k_ref)):
+                    this_hint = _then("your one-hot codes k before the switch; it should code new_k, the "
+                                      "target from now on.", hint)
+                elif np.array_equal(h, h_exp[:, ::-1]):
+                    this_hint = _then("your one-hot is reversed: column k holds the 1.", hint)
+                compare_arrays(h, h_exp, exercise=ex, what=f"the one-hot {where}", hint=this_hint)
+            switches += int(np.sum(k_next != k_ref))
+            k_ref, k = k_next, k_new.astype(np.int64)
+            checked += 1
+    return passed(ex, f"Your slide step follows cartpole_course.rl.SlideReward for {checked} steps of three "
+                      f"environments ({switches} checkpoint switches), with two and three checkpoints.")
+
+
+# --------------------------------------------------------------------- 9.4
+#: The learner of Exercise 9.4: the cross-entropy method over linear policies.
+SEARCH = {"runs": (0, 1, 2), "iterations": 20, "population": 64, "elite": 10, "episodes": 4, "steps": 300,
+          "eval_episodes": 10, "eval_steps": 500}
+#: What the policy found for each run must achieve: mean episode length, fraction of time at x > 0.
+RIGHT_SIDE_TARGETS = {"min_length": 400.0, "min_right": 0.8}
+
+
+def linear_rollouts(theta, reward, episodes, steps, seed):
+    """Play the linear policies ``push right if w . s + b > 0`` (one row of ``theta`` each).
+
+    Parameters
+    ----------
+    theta : ndarray, shape (P, 5)
+        ``[w_x, w_xdot, w_theta, w_thetadot, b]`` per policy.
+    reward : Reward
+    episodes, steps : int
+        Episodes per policy (the same initial states for every policy) and their step limit.
+    seed : int
+        Episode e starts from ``reset(seed=seed + e)``.
+
+    Returns
+    -------
+    returns : ndarray, shape (P,)
+        Mean return over the episodes.
+    lengths : ndarray, shape (P, episodes)
+    x : ndarray, shape (P * episodes, steps)
+        Cart positions after each step, NaN after the end.
+    """
+    from ...rl import CartPoleVecEnv
+
+    P = theta.shape[0]
+    env = CartPoleVecEnv(P * episodes, reward=reward, max_episode_steps=steps, autoreset_mode="disabled")
+    env.reset(seed=[seed + e for _ in range(P) for e in range(episodes)])
+    w = np.repeat(theta, episodes, axis=0)
+    returns, lengths = np.zeros(P * episodes), np.zeros(P * episodes)
+    x = np.full((P * episodes, steps), np.nan)
+    active = np.ones(P * episodes, dtype=bool)
+    t = 0
+    while active.any():
+        actions = ((env.state * w[:, :4]).sum(axis=1) + w[:, 4] > 0).astype(np.int64)
+        _, r, terminated, truncated, _ = env.step(actions)
+        returns += r
+        lengths += active
+        x[active, t] = env.state[active, 0]
+        active = ~(terminated | truncated)
+        t += 1
+    return returns.reshape(P, episodes).mean(axis=1), lengths.reshape(P, episodes), x
+
+
+def linear_policy_search(reward, seed, *, iterations=20, population=64, elite=10, episodes=4, steps=300):
+    """The cross-entropy method over linear policies: the mean ``theta`` (5,) after ``iterations``.
+
+    Each iteration draws ``population`` policies from a Gaussian, plays each for
+    ``episodes`` episodes, and refits the Gaussian to the ``elite`` best (mean
+    return); see Kochenderfer, Wheeler and Wray, *Algorithms for Decision
+    Making* (2022), chapter 10 (policy search).
+    """
+    rng = np.random.default_rng((seed, 84))
+    mean, std = np.zeros(5), np.ones(5)
+    for it in range(iterations):
+        theta = mean + std * rng.standard_normal((population, 5))
+        score, _, _ = linear_rollouts(theta, reward, episodes, steps, seed=10_000 * seed + 100 * it)
+        best = theta[np.argsort(score, kind="stable")[-elite:]]
+        mean, std = best.mean(axis=0), best.std(axis=0) + 0.05
+    return mean
+
+
+def right_side_search(reward):
+    """Run :data:`SEARCH` with ``reward``: per run, ``(mean_length, fraction_of_time_at_x_>_0)``."""
+    cfg = SEARCH
+    out = []
+    for run in cfg["runs"]:
+        theta = linear_policy_search(reward, run, iterations=cfg["iterations"], population=cfg["population"],
+                                     elite=cfg["elite"], episodes=cfg["episodes"], steps=cfg["steps"])
+        _, lengths, x = linear_rollouts(theta[None], reward, cfg["eval_episodes"], cfg["eval_steps"],
+                                        seed=5000 + run)
+        seen = np.isfinite(x)
+        out.append((float(lengths.mean()), float(np.mean(x[seen] > 0))))
+    return out
+
+
+@answers()  # a design exercise: the package holds no answer to it
+def right_side_reward(fn) -> None:
+    """Check a reward ``fn(state, action, next_state) -> reward (...)`` that keeps the cart at x > 0.
+
+    The reward is called on a batch (one finite number per transition; more on
+    the right than on the left), then a short training on it: the cross-entropy
+    method over linear policies, three seeded runs (:data:`SEARCH`, about a
+    second each). Each run's policy must meet :data:`RIGHT_SIDE_TARGETS` over
+    500-step episodes.
+    """
+    from ...rl import Reward
+
+    ex = "9.4"
+    hint = ("pay for staying alive (a positive reward every step, so that falling early costs reward) and "
+            "pay more on the right, e.g. a reward that grows with x up to some point, or peaks at some "
+            "x > 0. Keep it bounded: a reward that grows all the way to the edge sends the cart off the "
+            "track.")
+    rng = np.random.default_rng(84)
+    s, a, s2 = _random_transitions(rng, (64,))
+    g = _as_array(_call(fn, s.copy(), a.copy(), s2.copy(), exercise=ex, hint=hint), (64,), exercise=ex,
+                  what="your reward of a batch of 64 transitions", hint=hint)
+    if not np.all(np.isfinite(g)):
+        raise CheckFailed(f"Exercise {ex}: your reward gives non-finite values (nan or inf). Hint: {hint}")
+    at = {}
+    for x in (-1.0, 1.0):
+        state = np.array([[x, 0.0, 0.0, 0.0]])
+        at[x] = _as_array(_call(fn, state, np.zeros(1, dtype=np.int64), state.copy(), exercise=ex, hint=hint),
+                          (1,),
+                          exercise=ex, what=f"your reward at x = {x:+g}", hint=hint)[0]
+    if not at[1.0] > at[-1.0]:
+        raise CheckFailed(f"Exercise {ex}: with the pole upright and the cart at rest your reward is {at[1.0]:.3g} "
+                          f"at x = +1 and {at[-1.0]:.3g} at x = -1; it should pay more on the right. Hint: {hint}")
+
+    def student_reward(state, action, next_state):
+        return _call(fn, state, action, next_state, exercise=ex, hint=hint)
+
+    runs = right_side_search(Reward("right_side", student_reward))
+    target = RIGHT_SIDE_TARGETS
+    steps = SEARCH["eval_steps"]
+    table = "\n".join(f"  run {i}: balances {n:.0f} of {steps} steps, x > 0 {100 * f:.0f} % of the time"
+                      for i, (n, f) in enumerate(runs))
+    short = [n for n, _ in runs if n < target["min_length"]]
+    left = [f for _, f in runs if f < target["min_right"]]
+    if short:
+        raise CheckFailed(
+            f"Exercise {ex}: the policies trained on your reward do not keep the pole up long enough "
+            f"(at least {target['min_length']:.0f} of {steps} steps on average are needed):\n{table}\n"
+            "Falling early may pay under your reward (negative rewards, or a bonus that is worth "
+            f"leaving the track for). Hint: {hint}")
+    if left:
+        raise CheckFailed(
+            f"Exercise {ex}: the policies trained on your reward do not stay on the right (x > 0 at least "
+            f"{100 * target['min_right']:.0f} % of the time is needed):\n{table}\nHint: {hint}")
+    return passed(ex, f"Three short trainings on your reward (cross-entropy method, linear policies) each "
+                      f"balance for at least {min(n for n, _ in runs):.0f} of {steps} steps with the cart "
+                      f"at x > 0 at least {100 * min(f for _, f in runs):.0f} % of the time.")

@@ -1,0 +1,259 @@
+"""Checkers for the exercises of chapter 10, "Value-based control".
+
+Each checker calls the student's function through
+:func:`~cartpole_course.checks._core.call_student`, compares the answer with
+the package (:class:`cartpole_course.rl.TileCoder`,
+:func:`cartpole_course.rl.nstep_return`, :func:`cartpole_course.rl.epsilon_greedy`,
+the stored MountainCar and report 004 studies) and either prints ``✓ Exercise
+10.N passed.`` or raises :class:`CheckFailed` with what was expected, what came
+back and a hint.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._block import answers
+from ._core import CheckFailed, call_student, compare_arrays, passed
+from .rl import _matches as _same, _then
+
+__all__ = ["tile_indices", "sarsa_update", "epsilon_greedy_action", "read_cost_to_go", "diagnose_report004"]
+
+
+# -------------------------------------------------------------------- 11.1
+@answers("cartpole_course.rl.tiles.TileCoder.indices", "cartpole_course.rl.tiles.TileCoder.coordinates",
+         "cartpole_course.rl.tiles.TileCoder.dense_indices", "cartpole_course.rl.tiles.asymmetric_offsets")
+def tile_indices(fn) -> None:
+    """Check ``fn(state, low, high, n_tilings, tiles_per_dim) -> indices`` against :meth:`TileCoder.indices`."""
+    from ...rl import TileCoder
+
+    ex = "11.1"
+    hint = ("clip the state to [low, high], scale it to tile widths, (s - low) / w with w = (high - low) / k, add "
+            "tiling t's offsets ((2 i + 1) t mod n) / n, take the floor, then index = t (k + 1)^d + the row-major "
+            "index of the coordinates in a (k + 1) x ... x (k + 1) grid.")
+    cases = [([-0.5, 0.0], [-1.2, -0.07], [0.6, 0.07], 8, 8), ([0.3, 0.6], [0, 0], [1, 1], 4, 2),
+             ([0.42], [0.0], [1.0], 4, 5), ([0.1, -0.02, 1.7], [-1, -1, 0], [1, 1, 2], 8, 4),
+             ([2.0, -0.2], [-1.2, -0.07], [0.6, 0.07], 8, 8)]
+    for state, low, high, n, k in cases:
+        coder = TileCoder(low, high, n, k)
+        expected = coder.indices(state)
+        got = call_student(fn, np.array(state, dtype=float), np.array(low, dtype=float),
+                           np.array(high, dtype=float), n, k, exercise=ex)
+        this_hint = hint
+        if not _same(got, expected):
+            d = len(state)
+            plain = TileCoder(low, high, n, k, offsets=np.zeros((n, d))).indices(state)
+            uniform = TileCoder(low, high, n, k, offsets="uniform").indices(state)
+            raw = np.floor((np.asarray(state) - low) / coder.width + coder.offsets).astype(int) @ coder._strides \
+                + coder._base
+            no_base = expected - coder._base
+            if _same(got, plain):
+                this_hint = _then("every tiling gave the same tile: the offsets are missing.", hint)
+            elif _same(got, uniform):
+                this_hint = _then("you shifted every dimension by t / n (uniform offsets); Sutton and Barto's "
+                                  "asymmetric offsets shift dimension i by (2 i + 1) t / n, modulo one tile.", hint)
+            elif _same(got, no_base):
+                this_hint = _then("each tiling needs its own block of (k + 1)^d indices: add t (k + 1)^d.", hint)
+            elif _same(got, raw):
+                this_hint = _then("this state lies outside the box: clip it to [low, high] first.", hint)
+        compare_arrays(got, expected, exercise=ex, what=f"the tiles of {state} (n = {n}, k = {k})",
+                       hint=this_hint, rtol=0, atol=0)
+    return passed(ex, f"Your tile indices match cartpole_course.rl.TileCoder on {len(cases)} states.")
+
+
+# -------------------------------------------------------------------- 11.2
+def _update_reference(w, tiles, a, rewards, boot_tiles, boot_a, alpha, gamma):
+    from ...rl import nstep_return
+
+    w = np.array(w, dtype=float)
+    boot = None if boot_tiles is None else w[boot_a, boot_tiles].sum()
+    G = nstep_return(rewards, gamma, boot)
+    w[a, tiles] += alpha / len(tiles) * (G - w[a, tiles].sum())
+    return w
+
+
+@answers("cartpole_course.rl.sarsa.nstep_return", "cartpole_course.rl.sarsa.action_values")
+def sarsa_update(fn) -> None:
+    """Check ``fn(w, tiles, a, rewards, boot_tiles, boot_a, alpha, gamma) -> new w`` (one n-step update)."""
+    ex = "11.2"
+    hint = ("G = sum_k gamma^k R_{tau+1+k}, plus gamma^m q(S_{tau+m}, A_{tau+m}) when the episode goes on "
+            "(m = len(rewards)); q(s, a) = w[a, tiles].sum(); then only w[a, tiles] moves, each by "
+            "alpha / n_tilings * (G - q(S_tau, A_tau)). Return a new array.")
+    rng = np.random.default_rng(112)
+    cases = []
+    for n_t, m, gamma, ends in ((8, 1, 1.0, False), (8, 4, 0.9, False), (4, 3, 1.0, True), (8, 2, 0.5, False)):
+        w = np.round(rng.normal(-3, 2, size=(3, 40)), 2)
+        tiles = rng.choice(40, n_t, replace=False)
+        boot_tiles = None if ends else rng.choice(40, n_t, replace=False)
+        cases.append((w, tiles, int(rng.integers(3)), list(-np.ones(m)), boot_tiles,
+                      None if ends else int(rng.integers(3)), 0.5, gamma))
+    for w, tiles, a, rewards, bt, ba, alpha, gamma in cases:
+        expected = _update_reference(w, tiles, a, rewards, bt, ba, alpha, gamma)
+        before = w.copy()
+        got = call_student(fn, w.copy(), tiles.copy(), a, list(rewards), None if bt is None else bt.copy(), ba,
+                           alpha, gamma, exercise=ex)
+        this_hint = hint
+        if not _same(got, expected):
+            from ...rl import nstep_return
+
+            q = before[a, tiles].sum()
+            G = nstep_return(rewards, gamma)
+            boot = 0.0 if bt is None else before[ba, bt].sum()
+            wrong = []
+            full = before.copy()
+            full[a, tiles] += alpha * (G + gamma ** len(rewards) * boot - q)
+            wrong.append((full, "your step is alpha, not alpha / n_tilings: alpha is given per tiling."))
+            short = before.copy()
+            short[a, tiles] += alpha / len(tiles) * (G + gamma ** (len(rewards) - 1) * boot - q)
+            if bt is not None:
+                wrong.append((short, "the bootstrap term is discounted by gamma^m, m = the number of rewards."))
+            noq = before.copy()
+            noq[a, tiles] += alpha / len(tiles) * (G + gamma ** len(rewards) * boot)
+            wrong.append((noq, "the error is G minus the current estimate q(S_tau, A_tau)."))
+            every = before.copy()
+            every[:, tiles] += alpha / len(tiles) * (G + gamma ** len(rewards) * boot - q)
+            wrong.append((every, "only the weights of the action taken, A_tau, move."))
+            for candidate, remark in wrong:
+                if _same(got, candidate):
+                    this_hint = _then(remark, hint)
+                    break
+        compare_arrays(got, expected, exercise=ex, what=f"the weights after one update ({len(rewards)} rewards, "
+                       f"gamma = {gamma}, {'episode over' if bt is None else 'bootstrapping'})",
+                       hint=this_hint, rtol=1e-12, atol=1e-12)
+    return passed(ex, f"Your update matches cartpole_course.rl's n-step SARSA on {len(cases)} cases.")
+
+
+# -------------------------------------------------------------------- 11.3
+class _Repeat:
+    """The student's ``fn(q, epsilon, rng)`` called ``n`` times (a fresh copy of q each time), as one call.
+
+    ``__globals__`` is the student's, so that blocking cleans the student's namespace as for ``fn`` itself.
+    """
+
+    def __init__(self, fn, n):
+        self.fn, self.n = fn, n
+
+    @property
+    def __globals__(self):
+        return getattr(self.fn, "__globals__", None)
+
+    def __call__(self, q, epsilon, rng):
+        return [self.fn(q.copy(), epsilon, rng) for _ in range(self.n)]
+
+
+@answers("cartpole_course.rl.sarsa.epsilon_greedy")
+def epsilon_greedy_action(fn) -> None:
+    """Check ``fn(q, epsilon, rng) -> action`` by the frequencies of many seeded calls."""
+    ex = "11.3"
+    hint = ("with probability epsilon pick any action uniformly (the greedy ones included); otherwise pick "
+            "uniformly among ALL actions whose value equals the maximum. Draw from the rng you are given.")
+    cases = [(np.array([1.0, 3.0, 3.0, 0.0]), 0.0), (np.array([1.0, 3.0, 3.0, 0.0]), 0.2),
+             (np.array([0.0, 0.0, 0.0]), 0.0), (np.array([-5.0, -2.0, -9.0]), 0.3), (np.array([2.0, 1.0]), 1.0)]
+    draws = 4000
+    for q, eps in cases:
+        rng = np.random.default_rng(113)
+        k = q.size
+        best = q == q.max()
+        expected = eps / k + (1 - eps) * best / best.sum()
+        counts = np.zeros(k)
+        for a in call_student(_Repeat(fn, draws), q, eps, rng, exercise=ex):  # one call: blocking set up once
+            try:
+                a = int(a)
+            except (TypeError, ValueError):
+                raise CheckFailed(f"Exercise {ex}: return one action (an integer), got {a!r}. Hint: {hint}") from None
+            if not 0 <= a < k:
+                raise CheckFailed(f"Exercise {ex}: action {a} is not in [0, {k}). Hint: {hint}")
+            counts[a] += 1
+        freq = counts / draws
+        tol = 5 * np.sqrt(expected * (1 - expected) / draws) + 1e-3
+        if np.any(np.abs(freq - expected) > tol):
+            this_hint = hint
+            if best.sum() > 1 and freq[np.flatnonzero(best)[0]] > expected[np.flatnonzero(best)[0]] + tol[0]:
+                this_hint = _then("the tied greedy actions are not equally likely: np.argmax always takes the "
+                                  "first; with weights at 0 every action ties, so this matters from the first step.",
+                                  hint)
+            elif eps > 0 and freq[best].sum() < expected[best].sum() - tol.max():
+                this_hint = _then("your exploration never picks a greedy action; the book's ε-greedy draws among "
+                                  "all actions.", hint)
+            with np.printoptions(precision=3, suppress=True):
+                raise CheckFailed(f"Exercise {ex}: for q = {q} and epsilon = {eps}, the action frequencies over "
+                                  f"{draws} calls should be about\n  expected: {expected}\n  got:      {freq}\n"
+                                  f"Hint: {this_hint}")
+    return passed(ex, f"Your ε-greedy has the right action frequencies on {len(cases)} cases.")
+
+
+# -------------------------------------------------------------------- 11.4
+def _mountain_car_policy(episode: int):
+    from ..._results import load_results
+    from ...rl import SarsaConfig, SarsaPolicy
+
+    stored = load_results("sarsa_mountain_car")
+    w = stored.arrays("mountain_car")[f"weights_{episode}"]
+    return SarsaPolicy(w, SarsaConfig().tile_coder(), "MountainCar-v0")
+
+
+@answers("cartpole_course.rl.sarsa.SarsaPolicy.cost_to_go", "cartpole_course.rl.sarsa.SarsaPolicy.q_values",
+         "cartpole_course.rl.sarsa.SarsaPolicy.act")
+def read_cost_to_go(fn) -> None:
+    """Check ``fn() -> dict`` read off the cost-to-go and greedy-action maps after 104 episodes."""
+    ex = "11.4"
+    policy = _mountain_car_policy(104)
+    states = np.array([[-0.5, 0.0], [-1.0, 0.0], [-0.5, 0.04]], dtype=np.float32)
+    cost = policy.cost_to_go(states)
+    first = ["left", "nothing", "right"][int(policy.act(states[:1])[0])]
+    expected = {"steps_from_rest": float(cost[0]), "first_push": first,
+                "left_wall_or_valley": "left wall" if cost[1] < cost[0] else "valley",
+                "moving_right_helps": bool(cost[2] < cost[0])}
+    hint = ("with -1 per step and gamma = 1, -max_a q(s, a) estimates the steps left to the goal: read the colour "
+            "at each state. The greedy map gives the first push; compare the colours for the last two questions.")
+    got = call_student(fn, exercise=ex)
+    if not isinstance(got, dict) or set(expected) - set(got):
+        raise CheckFailed(f"Exercise {ex}: return a dict with the keys {sorted(expected)}, got {got!r}. Hint: {hint}")
+    steps = got["steps_from_rest"]
+    try:
+        steps = float(steps)
+    except (TypeError, ValueError):
+        raise CheckFailed(f"Exercise {ex}: 'steps_from_rest' should be a number, got {steps!r}. Hint: {hint}") from None
+    if not 0.75 * expected["steps_from_rest"] <= steps <= 1.25 * expected["steps_from_rest"]:
+        remark = "that is the value q itself, which is negative: the cost-to-go is its negative. " if steps < 0 else ""
+        raise CheckFailed(f"Exercise {ex}: from rest at x = -0.5 the map reads about {expected['steps_from_rest']:.0f} "
+                          f"steps (within 25 %), got {steps:g}. Hint: {remark}{hint}")
+    for key in ("first_push", "left_wall_or_valley", "moving_right_helps"):
+        if got[key] != expected[key]:
+            raise CheckFailed(f"Exercise {ex}: {key!r}: expected {expected[key]!r}, got {got[key]!r}. Hint: {hint}")
+    return passed(ex, f"You read the map right: about {expected['steps_from_rest']:.0f} steps from rest, first push "
+                      f"{first}.")
+
+
+# -------------------------------------------------------------------- 11.5
+#: The curves of exercise 11.5: the label the student sees -> the hypothesis of the stored report 004 study.
+DIAGNOSIS = {"A": "alpha_decay", "B": "base", "C": "epsilon"}
+
+
+def report004_curves() -> dict:
+    """The curves of exercise 11.5: label -> mean CartPole training return per episode (stored report 004 study)."""
+    from ..._results import load_results
+
+    stored = load_results("sarsa_report004")
+    rows, returns = stored.summary["config"]["rows"], stored.arrays("report004")["returns"]
+    return {label: returns[rows.index(f"CartPole-v1/{name}")].mean(axis=0) for label, name in sorted(DIAGNOSIS.items())}
+
+
+@answers()  # a diagnosis read off three plotted curves: the package holds the curves, and no function answers it
+def diagnose_report004(fn) -> None:
+    """Check ``fn() -> dict`` naming which setting made each of the curves A, B, C."""
+    ex = "11.5"
+    hint = ("a step size that shrinks by 5 % a step stops learning within the first episodes, so its curve stays "
+            "near the level of its first episodes; an exploration rate that grows learns first, then falls to the "
+            "random policy's ~22 steps once epsilon reaches 1; the working run keeps climbing.")
+    got = call_student(fn, exercise=ex)
+    if not isinstance(got, dict) or set(got) != set(DIAGNOSIS):
+        raise CheckFailed(f"Exercise {ex}: return a dict with the keys {sorted(DIAGNOSIS)}, got {got!r}. Hint: {hint}")
+    names = {"alpha_decay", "base", "epsilon"}
+    for label in sorted(DIAGNOSIS):
+        if got[label] not in names:
+            raise CheckFailed(f"Exercise {ex}: curve {label}: say one of {sorted(names)}, got {got[label]!r}. "
+                              f"Hint: {hint}")
+        if got[label] != DIAGNOSIS[label]:
+            raise CheckFailed(f"Exercise {ex}: curve {label} is not {got[label]!r}. Hint: {hint}")
+    return passed(ex, "All three curves diagnosed.")
