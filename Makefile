@@ -127,7 +127,7 @@ chromium: $(STAMP)
 	$(BIN)/python tests/browser.py --install
 
 unit: $(STAMP)
-	$(BIN)/python -m pytest tests -m "not book and not slow" -q
+	$(BIN)/python -m pytest tests -m "not book and not slow and not recompute" -q
 
 # The fast tests, under the foreign mode: they include every stored study's verify (tests/test_results.py)
 # and every checker's tests (tests/test_checks_*.py).
@@ -141,9 +141,12 @@ test-foreign: exercises-foreign test-foreign-pytest
 # Chromium installs and the solutions run while the book builds; pytest then runs on 2 workers
 # (pytest-xdist; the grading tests and the browser tests each keep to one).
 PYTEST_JOBS ?= 2
+# The fast tests first (a broken unit fails in two minutes, before the book is built), then the book, the
+# solutions (under the foreign mode) and the tests that need them, then the fast tests under the foreign mode.
 test: $(STAMP)
+	$(BIN)/python -m pytest tests -q -n $(PYTEST_JOBS) --dist loadgroup -m "not book and not slow" -p no:cacheprovider
 	$(MAKE) -j3 chromium book-html exercises-foreign
-	$(BIN)/python -m pytest tests -q -n $(PYTEST_JOBS) --dist loadgroup --durations=25
+	$(BIN)/python -m pytest tests -q -n $(PYTEST_JOBS) --dist loadgroup -m "book or slow" --durations=25
 	$(MAKE) test-foreign-pytest
 
 # JupyterLab refuses to run as root unless told; a container often is root.

@@ -42,25 +42,21 @@ def test_stored_summary_has_its_provenance(name):
     assert s["budget"] == studies()[name].full.as_dict()
 
 
+@pytest.mark.recompute
 @pytest.mark.parametrize("name", STORED)
 def test_stored_study_recomputes(name):
+    """The digests hold, every recomputed check agrees, and each says why its rule holds on any CPU."""
     checks = StoredStudy(RESULTS / name).verify()
-    assert checks, f"{name}: verify compared nothing"
+    assert len(checks) > 1, f"{name}: verify compared nothing but the digests"
     failed = [str(c) for c in checks if not c.ok]
     assert not failed, failed
+    silent = [c.what for c in checks[1:] if not c.why.strip()]
+    assert not silent, f"{name}: checks without a reason: {silent}"
 
 
 def test_results_stay_small():
     total = sum(f.stat().st_size for f in RESULTS.rglob("*") if f.is_file()) if RESULTS.exists() else 0
     assert total < 20e6, f"results/ holds {total / 1e6:.1f} MB"
-
-
-@pytest.mark.parametrize("name", STORED)
-def test_every_recomputed_check_says_why_it_holds_on_any_cpu(name):
-    """Each comparison (after the digests) states why its rule, exact or not, holds on another CPU."""
-    checks = StoredStudy(RESULTS / name).verify()[1:]
-    silent = [c.what for c in checks if not c.why.strip()]
-    assert not silent, f"{name}: checks without a reason: {silent}"
 
 
 #: A stored number a verify recomputes, per study: (file, array, index). Edited in a copy, it must fail twice:
@@ -82,6 +78,7 @@ def _copy_with_edit(name, tmp_path):
     return folder
 
 
+@pytest.mark.recompute
 @pytest.mark.parametrize("name", sorted(EDITS))
 def test_an_edited_number_fails_verify(name, tmp_path):
     folder = _copy_with_edit(name, tmp_path)

@@ -164,3 +164,13 @@ def test_paired_separation_rate_finds_a_paired_effect_sooner():
     paired = separation_rate(a, b, [5, 10], n_experiments=100, n_boot=500, seed=0, paired=True)
     unpaired = separation_rate(a, b, [5, 10], n_experiments=100, n_boot=500, seed=0)
     assert np.all(paired["higher"] > unpaired["higher"] + 0.3)
+
+
+def test_one_first_reach_with_two_explicit_meanings():
+    from cartpole_course.experiments import policy_gradient, rl_basics
+    from cartpole_course.rl.stats import episodes_to_reach, first_index_reaching
+
+    assert first_index_reaching([1, 5, 3, 9], 5) == 1 and episodes_to_reach([1, 5, 3, 9], 5) == 2
+    assert first_index_reaching([1, 2], 5) is None and episodes_to_reach([1, 2], 5) is None
+    assert first_index_reaching([7, 1], 5) == 0 and episodes_to_reach([7, 1], 5) == 1
+    assert rl_basics.first_reach is first_index_reaching and policy_gradient.first_reach is episodes_to_reach

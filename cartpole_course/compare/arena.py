@@ -40,6 +40,7 @@ from ..control.basins import DEFAULT_TOL
 from ..params import CartPoleParams
 from ..system.physics import step_unchecked
 from ..system.simulate import wrap_angle
+from ..system.task import CartPoleTask
 
 __all__ = ["CENTRE_BAND", "UPRIGHT_TOL", "Episodes", "Plant", "Trial", "balance_trial", "grid_trial", "run",
            "swingup_trial"]
@@ -346,6 +347,9 @@ def run(contestant, trial: Trial, plant: Plant | None = None, record: bool = Fal
         pinned = torch_threads(1)
     else:
         pinned = contextlib.nullcontext()
+    # the episode's end is the task's (written once, in CartPoleTask.terminated), with the trial's limits
+    terminated = CartPoleTask(params=p, x_limit=trial.x_limit, theta_limit=trial.theta_limit,
+                              max_episode_steps=None).terminated
     with pinned:
         for t in range(T):
             obs = s if noise is None else s + noise[t][None]
@@ -366,9 +370,7 @@ def run(contestant, trial: Trial, plant: Plant | None = None, record: bool = Fal
             centre += active & (np.abs(s_next[..., 0]) <= CENTRE_BAND)
             last_out = np.where(active & _outside(s_next, trial.tol), t + 1, last_out)
             last_tilted = np.where(active & ~(np.abs(wrap_angle(s_next[..., 2])) < UPRIGHT_TOL), t + 1, last_tilted)
-            fail = active & (np.abs(s_next[..., 0]) > trial.x_limit)
-            if trial.theta_limit != math.inf:
-                fail |= active & (np.abs(s_next[..., 2]) > trial.theta_limit)
+            fail = active & terminated(s_next)
             failed |= fail
             active &= ~fail
             if record:

@@ -35,6 +35,7 @@ import scipy.linalg
 
 from ..params import CartPoleParams
 from ..system.physics import step_unchecked
+from ..system.task import CartPoleTask
 
 __all__ = ["QuadraticTask", "exact_cost", "gain_distance", "identify_and_design"]
 
@@ -55,9 +56,11 @@ class QuadraticTask:
         Steps per rollout H.
     reset_bounds : float
         Each start component is uniform in [-reset_bounds, reset_bounds] (Gymnasium: 0.05).
-    x_limit, theta_limit : float
-        A rollout that crosses \\|x\\| > x_limit or \\|θ\\| > theta_limit (Gymnasium's
-        limits) has failed: it stops, and pays ``fail_cost`` for each step it did
+    x_limit, theta_limit : float, optional
+        A rollout that crosses \\|x\\| > x_limit or \\|θ\\| > theta_limit has failed (the
+        episode's termination is :meth:`cartpole_course.CartPoleTask.terminated`, written once; by
+        default the robot's own limits, ``params.x_threshold`` and ``params.theta_threshold``,
+        Gymnasium's 2.4 m and 12°): it stops, and pays ``fail_cost`` for each step it did
         not play.
     fail_cost : float
         The cost of a step lost by failing; well above the cost of any state
@@ -70,13 +73,17 @@ class QuadraticTask:
     r: float = 1.0
     horizon: int = 500
     reset_bounds: float = 0.05
-    x_limit: float = 2.4
-    theta_limit: float = 12 * 2 * math.pi / 360
+    x_limit: float | None = None
+    theta_limit: float | None = None
     fail_cost: float = 100.0
 
     def __post_init__(self):
         if not isinstance(self.params, CartPoleParams):
             raise TypeError(f"QuadraticTask.params must be a CartPoleParams, got {type(self.params).__name__}")
+        if self.x_limit is None:
+            object.__setattr__(self, "x_limit", float(self.params.x_threshold))
+        if self.theta_limit is None:
+            object.__setattr__(self, "theta_limit", float(self.params.theta_threshold))
         for name in ("q", "r", "reset_bounds", "x_limit", "theta_limit", "fail_cost"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -101,6 +108,12 @@ class QuadraticTask:
     def start_covariance(self) -> np.ndarray:
         """:math:`\\Sigma_0`, shape (4, 4): the uniform starts' second moment, ``b² / 3 I``."""
         return self.reset_bounds**2 / 3.0 * np.eye(4)
+
+    @property
+    def episode_task(self) -> CartPoleTask:
+        """The episode's description (its termination): the robot, ``x_limit`` and ``theta_limit``."""
+        return CartPoleTask(params=self.params, x_limit=self.x_limit, theta_limit=self.theta_limit,
+                            max_episode_steps=self.horizon)
 
     # -------------------------------------------------------- the simulator
     def starts(self, rng: np.random.Generator, shape) -> np.ndarray:
@@ -133,6 +146,7 @@ class QuadraticTask:
         if K.shape[-1] != 4 or s.shape[-1] != 4 or np.broadcast_shapes(K.shape, s.shape) != s.shape:
             raise ValueError(f"gains {K.shape} and starts {s.shape} must both have shape (..., 4)")
         K = np.broadcast_to(K, s.shape)
+        terminated = self.episode_task.terminated
         failed = np.zeros(s.shape[:-1], dtype=bool)
         costs = np.zeros(s.shape[:-1])
         if record:
@@ -150,7 +164,7 @@ class QuadraticTask:
                 states[t], step_costs[t], played[t] = s, c, ~failed
             nxt = step_unchecked(s, a, self.params)
             s = np.where(failed[..., None], s, nxt)  # a failed rollout is no longer simulated
-            failed |= (np.abs(s[..., 0]) > self.x_limit) | (np.abs(s[..., 2]) > self.theta_limit)
+            failed |= terminated(s)
         if record:
             return costs, states, step_costs, played
         return costs

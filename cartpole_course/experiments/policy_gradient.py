@@ -36,7 +36,7 @@ from ..rl import TEST_SEED, ReinforceConfig, evaluate_policies, load_policies, s
 from ..rl.batched import train_batched as train_reinforce_batched
 from ..rl.one_step_ac import OneStepACConfig, train as train_ac
 from ..rl.reinforce_baseline import ReinforceBaselineConfig, gradient_samples, train as train_rb
-from ..rl.stats import moving_average
+from ..rl.stats import episodes_to_reach, moving_average
 from ._study import PREFIX_WHY, Budget, Check, study
 
 __all__ = ["SPECS", "SMOOTH", "THRESHOLDS", "first_reach", "pg_config", "stored_pg", "summarise_curve"]
@@ -88,10 +88,8 @@ def _train(agent, cfg, seeds):
     return train_reinforce_batched(cfg, seeds=seeds)
 
 
-def first_reach(curve, target):
-    """First episode (1-based count of episodes played) at which ``curve`` reaches ``target``, or None."""
-    hit = np.flatnonzero(np.asarray(curve) >= target)
-    return int(hit[0]) + 1 if hit.size else None
+#: The episode count (1-based) at which a curve first reaches a target (report 004's "within N episodes").
+first_reach = episodes_to_reach
 
 
 def summarise_curve(returns, env_id: str) -> dict:

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..rl import TEST_SEED, ReinforceConfig, evaluate_policies, load_policies, random_baseline, save_policies
 from ..rl.analysis import train_many
-from ..rl.stats import bootstrap_diff_ci, episode_stats, mean_std_band, separation_rate
+from ..rl.stats import bootstrap_diff_ci, episode_stats, first_index_reaching, mean_std_band, separation_rate
 from ._study import PREFIX_WHY, Budget, Check, study
 
 __all__ = ["VarianceStudy", "first_reach", "train_configs", "variance_configs", "variance_study"]
@@ -150,10 +150,8 @@ def variance_study(n_seeds=30, limits=LIMITS, episodes=500, eval_every=100, eval
                          {T: results[T].policies for T in limits})
 
 
-def first_reach(curve, target):
-    """First index (episode) where ``curve`` reaches ``target``, or None."""
-    hit = np.flatnonzero(np.asarray(curve) >= target)
-    return int(hit[0]) if hit.size else None
+#: The first index (0-based episode) at which a curve reaches a target (this chapter's plots' x axis).
+first_reach = first_index_reaching
 
 
 def _ci_dict(a, b, seed=0) -> dict:

@@ -29,6 +29,8 @@ import numpy as np
 __all__ = [
     "DiffCI",
     "bootstrap_diff_ci",
+    "episodes_to_reach",
+    "first_index_reaching",
     "episode_stats",
     "mean_std",
     "mean_std_band",
@@ -350,3 +352,16 @@ def separation_rate(a, b, sizes, n_experiments: int = 200, n_boot: int = 2000, l
         lower.append(float(np.mean(bounds[:, 1] < 0.0)))
         width.append(float(np.median(bounds[:, 1] - bounds[:, 0])))
     return {"sizes": sizes, "higher": np.array(higher), "lower": np.array(lower), "width": np.array(width)}
+
+
+def first_index_reaching(curve, target) -> int | None:
+    """The first index ``i`` (0-based) with ``curve[i] >= target``, or None if the curve never gets there."""
+    hit = np.flatnonzero(np.asarray(curve) >= target)
+    return int(hit[0]) if hit.size else None
+
+
+def episodes_to_reach(curve, target) -> int | None:
+    """How many episodes had been played when ``curve`` (one value per episode) first reached ``target``:
+    :func:`first_index_reaching` + 1, a count (1-based), or None."""
+    i = first_index_reaching(curve, target)
+    return None if i is None else i + 1
