@@ -299,68 +299,19 @@ SEARCH = {"runs": (0, 1, 2), "iterations": 20, "population": 64, "elite": 10, "e
 RIGHT_SIDE_TARGETS = {"min_length": 400.0, "min_right": 0.8}
 
 
-def linear_rollouts(theta, reward, episodes, steps, seed):
-    """Play the linear policies ``push right if w . s + b > 0`` (one row of ``theta`` each).
+def __getattr__(name):
+    # the learner of 9.4 lives in rl/ (it loads torch's package, so only on first use)
+    if name in ("linear_policy_search", "linear_rollouts"):
+        from ...rl import cross_entropy
 
-    Parameters
-    ----------
-    theta : ndarray, shape (P, 5)
-        ``[w_x, w_xdot, w_theta, w_thetadot, b]`` per policy.
-    reward : Reward
-    episodes, steps : int
-        Episodes per policy (the same initial states for every policy) and their step limit.
-    seed : int
-        Episode e starts from ``reset(seed=seed + e)``.
-
-    Returns
-    -------
-    returns : ndarray, shape (P,)
-        Mean return over the episodes.
-    lengths : ndarray, shape (P, episodes)
-    x : ndarray, shape (P * episodes, steps)
-        Cart positions after each step, NaN after the end.
-    """
-    from ...rl import CartPoleVecEnv
-
-    P = theta.shape[0]
-    env = CartPoleVecEnv(P * episodes, reward=reward, max_episode_steps=steps, autoreset_mode="disabled")
-    env.reset(seed=[seed + e for _ in range(P) for e in range(episodes)])
-    w = np.repeat(theta, episodes, axis=0)
-    returns, lengths = np.zeros(P * episodes), np.zeros(P * episodes)
-    x = np.full((P * episodes, steps), np.nan)
-    active = np.ones(P * episodes, dtype=bool)
-    t = 0
-    while active.any():
-        actions = ((env.state * w[:, :4]).sum(axis=1) + w[:, 4] > 0).astype(np.int64)
-        _, r, terminated, truncated, _ = env.step(actions)
-        returns += r
-        lengths += active
-        x[active, t] = env.state[active, 0]
-        active = ~(terminated | truncated)
-        t += 1
-    return returns.reshape(P, episodes).mean(axis=1), lengths.reshape(P, episodes), x
-
-
-def linear_policy_search(reward, seed, *, iterations=20, population=64, elite=10, episodes=4, steps=300):
-    """The cross-entropy method over linear policies: the mean ``theta`` (5,) after ``iterations``.
-
-    Each iteration draws ``population`` policies from a Gaussian, plays each for
-    ``episodes`` episodes, and refits the Gaussian to the ``elite`` best (mean
-    return); see Kochenderfer, Wheeler and Wray, *Algorithms for Decision
-    Making* (2022), chapter 10 (policy search).
-    """
-    rng = np.random.default_rng((seed, 84))
-    mean, std = np.zeros(5), np.ones(5)
-    for it in range(iterations):
-        theta = mean + std * rng.standard_normal((population, 5))
-        score, _, _ = linear_rollouts(theta, reward, episodes, steps, seed=10_000 * seed + 100 * it)
-        best = theta[np.argsort(score, kind="stable")[-elite:]]
-        mean, std = best.mean(axis=0), best.std(axis=0) + 0.05
-    return mean
+        return getattr(cross_entropy, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def right_side_search(reward):
     """Run :data:`SEARCH` with ``reward``: per run, ``(mean_length, fraction_of_time_at_x_>_0)``."""
+    from ...rl.cross_entropy import linear_policy_search, linear_rollouts
+
     cfg = SEARCH
     out = []
     for run in cfg["runs"]:
