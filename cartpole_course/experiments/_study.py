@@ -7,9 +7,11 @@ A study is a function ``run(budget, out) -> dict`` registered with
 * the study's own files (small arrays as ``.npz``, policies as ``.pt`` state
   dicts) into ``out``;
 * ``summary.json``: the study's name, the command that made it, the package
-  commit, the date, the machine (cores, Python, numpy, torch), the wall time,
-  the budget (config) and the seeds, then the headline ``metrics`` the run
-  returned.
+  commit, the date, the machine (cores, Python, numpy, torch, the CPU and its
+  vector extensions, the BLAS and its core type, torch's CPU capability), the
+  wall time, the budget (config) and the seeds, the headline ``metrics`` the
+  run returned, and the SHA-256 digests of its files and of itself
+  (``integrity``).
 
 ``python -m cartpole_course.experiments NAME --full`` writes into
 ``results/NAME/`` of the repository (those files are committed, and never
@@ -18,9 +20,11 @@ edited by hand); without ``--full`` into ``_build/experiments/NAME/``.
 :meth:`StoredStudy.provenance` says in one sentence which command made it.
 
 Each study also registers a ``verify(stored) -> list of Check`` that recomputes
-part of the stored results (for example one seed's first episodes) and compares;
-``tests/test_results.py`` runs it for every stored study, so a stale or
-hand-edited results file fails.
+part of the stored results (for example one seed's first episodes) and compares
+by the rule each quantity allows on any CPU (:class:`Check`);
+:meth:`StoredStudy.verify` checks the digests first. ``tests/test_results.py``
+runs it for every stored study, so a stale or hand-edited results file fails,
+and a chapter calls :meth:`StoredStudy.verified`, which raises.
 """
 
 from __future__ import annotations
