@@ -353,3 +353,18 @@ def test_unknown_answer_is_named():
 def test_blocked_error_is_a_check_failure():
     assert issubclass(ReferenceBlocked, CheckFailed) and not issubclass(ReferenceBlocked, NotAttempted)
     assert math.isfinite(1.0)
+
+
+def test_blocking_a_moved_function_blocks_and_restores_it_under_both_names():
+    """A module that moved is in sys.modules under its old name too: it is blocked once, and restored."""
+    import cartpole_course
+    import cartpole_course.control.lqr as new
+    import cartpole_course.lqr as old
+    from cartpole_course.checks import ReferenceBlocked, blocked
+
+    f = new.riccati_step
+    with blocked(["cartpole_course.lqr.riccati_step"]):
+        assert old.riccati_step is new.riccati_step is not f
+        with pytest.raises(ReferenceBlocked):
+            cartpole_course.riccati_step(None, None, None, None, None)
+    assert old.riccati_step is f and new.riccati_step is f and cartpole_course.riccati_step is f

@@ -122,11 +122,14 @@ def _reexports(original, owner) -> list:
     if hit is not None and hit[0] is original and hit[1] == len(sys.modules) and all(
             vars(module).get(name) is original for module, name in hit[2]):
         return hit[2]
-    places = []
+    places, seen = [], set()
     for name, module in list(sys.modules.items()):
         if module is None or module is owner or not (name == "cartpole_course"
                                                       or name.startswith("cartpole_course.")):
             continue
+        if id(module) in seen:  # a moved module is in sys.modules under its old name too (_aliases)
+            continue
+        seen.add(id(module))
         for k, value in list(vars(module).items()):
             if value is original:
                 places.append((module, k))
