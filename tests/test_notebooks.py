@@ -76,8 +76,7 @@ def executed_chapter(src: Path):
     return None
 
 
-#: The variables that choose torch's, OpenBLAS's and numpy's kernels (tests/foreign_env.py).
-ARITHMETIC = ("ATEN_CPU_CAPABILITY", "OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")
+from cartpole_course.experiments._study import ARITHMETIC_VARIABLES as ARITHMETIC  # noqa: E402
 
 
 def run_nbval(notebook: Path, timeout: int = 900, block_references: bool = False, arithmetic=None) -> None:

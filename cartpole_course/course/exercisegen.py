@@ -53,6 +53,8 @@ from pathlib import Path
 
 import nbformat
 
+from ..experiments._study import ARITHMETIC_VARIABLES
+
 __all__ = [
     "ExerciseSourceError", "SolutionBlock", "find_blocks", "make_student",
     "make_solution", "stub_messages", "solution_lines", "read_source",
@@ -434,12 +436,8 @@ def _solution_intro(name: str) -> str:
             "edit the source.")
 
 
-#: The variables that choose the kernels of torch, OpenBLAS and numpy (the foreign-CPU mode,
-#: tests/foreign_env.py): solutions run under other values are run again.
-ARITHMETIC_VARIABLES = ("ATEN_CPU_CAPABILITY", "OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")
-
-
 def _arithmetic() -> str:
+    """The kernel choice this process runs under: solutions run under another are run again."""
     return " ".join(f"{k}={os.environ.get(k, '')}" for k in ARITHMETIC_VARIABLES)
 
 

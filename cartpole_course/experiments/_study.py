@@ -370,6 +370,11 @@ def _blas() -> list:
         return [cfg.get("Build Dependencies", {}).get("blas", {})]
 
 
+#: The environment variables that choose the kernels of torch, OpenBLAS and numpy (and so the last bits
+#: of their arithmetic): the foreign-CPU mode sets them (tests/foreign_env.py).
+ARITHMETIC_VARIABLES = ("ATEN_CPU_CAPABILITY", "OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")
+
+
 def machine() -> dict:
     """What the results were computed on: cores, CPU and its vector extensions, BLAS, the libraries.
 
@@ -379,8 +384,7 @@ def machine() -> dict:
 
     info = {"cores": os.cpu_count(), "python": platform.python_version(), "numpy": numpy.__version__,
             "platform": platform.platform(), "processor": platform.machine(), "cpu": _cpu(), "blas": _blas(),
-            "environment": {k: os.environ[k] for k in ("OPENBLAS_CORETYPE", "ATEN_CPU_CAPABILITY",
-                                                       "NPY_DISABLE_CPU_FEATURES") if k in os.environ}}
+            "environment": {k: os.environ[k] for k in ARITHMETIC_VARIABLES if k in os.environ}}
     try:
         numpy_simd = numpy.show_config(mode="dicts").get("SIMD Extensions", {})
         info["numpy_simd"] = {"baseline": numpy_simd.get("baseline"), "found": numpy_simd.get("found")}

@@ -74,10 +74,7 @@ def reference_swing_up_time(extra_reference=None) -> float:
             refs = np.vstack([refs, np.asarray(key, dtype=float)])
         gains = reference_gains(params, refs)
         run = search.swing_up(np.array([0.0, 0.0, math.pi, 0.0]), SWING_UP_CASE["n_macros"], params, gains, refs)
-        upright = np.abs(wrap_angle(run.states[:, 2])) < SWING_UP_CASE["tol"]
-        outside = np.flatnonzero(~upright)
-        _REFERENCE_TIMES[key] = (math.inf if not upright[-1] else
-                                 float(run.times[outside[-1] + 1]) if outside.size else float(run.times[0]))
+        _REFERENCE_TIMES[key] = float(upright_time(run.times, run.states, SWING_UP_CASE["tol"]))
     return _REFERENCE_TIMES[key]
 
 _BLOG_RS = np.diag([-5.0, -1.0, -5.0, -1.0])
