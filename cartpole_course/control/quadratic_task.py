@@ -16,9 +16,10 @@ gain is known in closed form (Fazel et al. 2018):
 with :math:`\Sigma_0 = \mathbb{E}[s_0 s_0^\top]`; :math:`C(K) = \infty` when
 :math:`T_s + T_a K` is unstable. A learner that does not know the model meets
 the same problem through the simulator: :class:`QuadraticTask` runs batches of
-linear policies on the nonlinear cart-pole (:func:`cartpole_course.step_unchecked`)
-and returns their costs. The learners are :mod:`cartpole_course.rl.random_search`
-(Mania et al. 2018) and :mod:`cartpole_course.rl.linear_reinforce`; the
+linear policies on the nonlinear cart-pole (on the course's one episode loop,
+:func:`cartpole_course.system.rollout.run_episodes`, which the evaluator of the
+learned policies runs too) and returns their costs. The learners are
+:mod:`cartpole_course.rl.random_search` (Mania et al. 2018) and :mod:`cartpole_course.rl.linear_reinforce`; the
 judge is :func:`exact_cost` and :func:`gain_distance`, which do know the model.
 :func:`identify_and_design` is the certainty-equivalent alternative of Recht
 (2019): fit :math:`T_s, T_a` to N simulator steps by least squares, then solve
@@ -35,6 +36,7 @@ import scipy.linalg
 
 from ..params import CartPoleParams
 from ..system.physics import step_unchecked
+from ..system.rollout import LinearFeedback, run_episodes
 from ..system.task import CartPoleTask
 
 __all__ = ["QuadraticTask", "exact_cost", "gain_distance", "identify_and_design"]
@@ -145,29 +147,25 @@ class QuadraticTask:
         s = np.array(starts, dtype=np.float64)
         if K.shape[-1] != 4 or s.shape[-1] != 4 or np.broadcast_shapes(K.shape, s.shape) != s.shape:
             raise ValueError(f"gains {K.shape} and starts {s.shape} must both have shape (..., 4)")
-        K = np.broadcast_to(K, s.shape)
-        terminated = self.episode_task.terminated
-        failed = np.zeros(s.shape[:-1], dtype=bool)
-        costs = np.zeros(s.shape[:-1])
+        batch, H = s.shape[:-1], self.horizon
+        flat = s.reshape(-1, 4)
+        noise = None if force_noise is None else np.broadcast_to(force_noise, (H,) + batch).reshape(H, -1)
+        controller = LinearFeedback(np.broadcast_to(K, s.shape).reshape(-1, 4), noise)
+        # the one episode loop; a failed rollout pays fail_cost for each step it did not play
+        ep = run_episodes(self.episode_task, controller, flat, rewards=self.step_costs,
+                          lost_step_reward=self.fail_cost, record=record)
+        costs = ep.returns.reshape(batch)
         if record:
-            states = np.empty((self.horizon,) + s.shape)
-            step_costs = np.empty((self.horizon,) + s.shape[:-1])
-            played = np.empty((self.horizon,) + s.shape[:-1], dtype=bool)
-        for t in range(self.horizon):
-            a = s[..., 0] * K[..., 0] + s[..., 1] * K[..., 1] + s[..., 2] * K[..., 2] + s[..., 3] * K[..., 3]
-            if force_noise is not None:
-                a = a + force_noise[t]
-            c = self.q * (s[..., 0] ** 2 + s[..., 1] ** 2 + s[..., 2] ** 2 + s[..., 3] ** 2) + self.r * a * a
-            c = np.where(failed, self.fail_cost, c)
-            costs += c
-            if record:
-                states[t], step_costs[t], played[t] = s, c, ~failed
-            nxt = step_unchecked(s, a, self.params)
-            s = np.where(failed[..., None], s, nxt)  # a failed rollout is no longer simulated
-            failed |= terminated(s)
-        if record:
-            return costs, states, step_costs, played
+            played = np.arange(H)[:, None] < ep.lengths
+            return (costs, ep.states[:H].reshape((H,) + s.shape), ep.rewards.reshape((H,) + batch),
+                    played.reshape((H,) + batch))
         return costs
+
+    def step_costs(self, states, forces, next_states=None, memory=None):
+        """``(c (N,), memory)``: :math:`c = s^\\top Q s + R a^2` of each step (the loop's ``rewards``)."""
+        s, a = states, forces
+        c = self.q * (s[..., 0] ** 2 + s[..., 1] ** 2 + s[..., 2] ** 2 + s[..., 3] ** 2) + self.r * a * a
+        return c, memory
 
 
 def exact_cost(K, Ts, Ta, Q, R, sigma0) -> float:

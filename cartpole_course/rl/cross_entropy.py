@@ -1,9 +1,10 @@
 """The cross-entropy method over linear threshold policies: the reward-design chapter's quick learner.
 
-A policy pushes right when ``w . s + b > 0``. :func:`linear_policy_search` draws a Gaussian population
-of ``theta = [w, b]``, plays each on the vector environment (:func:`linear_rollouts`, the same seeded
-starts for every policy), and refits the Gaussian to the best (Kochenderfer, Wheeler and Wray,
-*Algorithms for Decision Making*, 2022, chapter 10). Exercise 9.4's checker trains it on the student's
+A policy pushes right when ``w . s + b > 0`` (:class:`~cartpole_course.system.rollout.LinearSwitch`).
+:func:`linear_policy_search` draws a Gaussian population of ``theta = [w, b]``, plays each through the one
+evaluator (:func:`linear_rollouts`, :func:`~cartpole_course.rl.evaluate_policies`: the same seeded starts for
+every policy), and refits the Gaussian to the best (Kochenderfer, Wheeler and Wray, *Algorithms for Decision
+Making*, 2022, chapter 10). Exercise 9.4's checker trains it on the student's
 reward to see what that reward teaches.
 """
 
@@ -11,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .vecenv import CartPoleVecEnv
+from ..system.rollout import LinearSwitch
+from .evaluate import evaluate_policies
 
 __all__ = ["linear_policy_search", "linear_rollouts"]
 
@@ -37,23 +39,12 @@ def linear_rollouts(theta, reward, episodes, steps, seed):
     x : ndarray, shape (P * episodes, steps)
         Cart positions after each step, NaN after the end.
     """
+    theta = np.asarray(theta, dtype=np.float64)
     P = theta.shape[0]
-    env = CartPoleVecEnv(P * episodes, reward=reward, max_episode_steps=steps, autoreset_mode="disabled")
-    env.reset(seed=[seed + e for _ in range(P) for e in range(episodes)])
-    w = np.repeat(theta, episodes, axis=0)
-    returns, lengths = np.zeros(P * episodes), np.zeros(P * episodes)
-    x = np.full((P * episodes, steps), np.nan)
-    active = np.ones(P * episodes, dtype=bool)
-    t = 0
-    while active.any():
-        actions = ((env.state * w[:, :4]).sum(axis=1) + w[:, 4] > 0).astype(np.int64)
-        _, r, terminated, truncated, _ = env.step(actions)
-        returns += r
-        lengths += active
-        x[active, t] = env.state[active, 0]
-        active = ~(terminated | truncated)
-        t += 1
-    return returns.reshape(P, episodes).mean(axis=1), lengths.reshape(P, episodes), x
+    ev = evaluate_policies([LinearSwitch(w) for w in theta], episodes, seed, reward=reward, max_episode_steps=steps,
+                           record_states=True)
+    x = ev.states[:, :, 1:, 0].reshape(P * episodes, steps)
+    return ev.mean_returns(), ev.lengths.astype(np.float64), x
 
 
 def linear_policy_search(reward, seed, *, iterations=20, population=64, elite=10, episodes=4, steps=300):

@@ -19,6 +19,11 @@ A policy is anything the course trains or designs:
   :class:`~cartpole_course.rl.PolicyNetwork`, or plain numpy), mapping float32
   observations (N, obs_dim) to action probabilities (N, n_actions);
 * an object with an ``act(obs)`` method returning integer actions (N,);
+* an object with an ``act_states(states)`` method returning integer actions (N,)
+  from the float64 *states* (N, 4), not the float32 observations (such as
+  :class:`~cartpole_course.system.rollout.LinearSwitch`, the linear switching
+  policies of :func:`~cartpole_course.rl.cross_entropy.linear_rollouts`; a class
+  with a ``stack(policies)`` classmethod is called once a step for all its policies);
 * a plain callable returning either of the two: a float array (N, n_actions) is
   read as probabilities, an integer array (N,) as actions.
 
@@ -26,7 +31,9 @@ Greedy evaluation takes the most probable action (the lowest index on a tie);
 a policy that returns actions is deterministic either way.
 
 The task is a :class:`~cartpole_course.task.CartPoleTask` (or its fields as
-keywords), run on the course's vector environment, or a Gymnasium id with
+keywords), run on the course's one episode loop
+(:func:`cartpole_course.system.rollout.run_episodes`, which
+:meth:`~cartpole_course.control.quadratic_task.QuadraticTask.rollouts` runs too), or a Gymnasium id with
 ``env_id="MountainCar-v0"`` (any registered discrete-action environment, one
 single environment per episode).
 
@@ -38,6 +45,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..system.rollout import run_episodes
 from ..system.task import CartPoleTask, make_task
 from .nets import StackedPolicy, sample_actions
 from .vecenv import CartPoleVecEnv, EpisodeBatch, UniformStreams, _check_num_envs
@@ -50,10 +58,15 @@ TEST_SEED = 1_000_000
 
 # ------------------------------------------------------------ the protocol
 class _Policy:
-    """A policy seen through the protocol: ``kind`` is "probs" or "actions"."""
+    """A policy seen through the protocol: ``kind`` is "probs", "actions" or "auto".
 
-    def __init__(self, fn, kind, stackable=None):
-        self.fn, self.kind, self.stackable = fn, kind, stackable
+    ``on_states``: it reads the float64 states, not the observations. ``stackable``:
+    a key shared by the policies that ``stack`` (a list of the raw policies -> one
+    callable on inputs of shape (P, E, d)) calls at once.
+    """
+
+    def __init__(self, fn, kind, stackable=None, on_states=False, stack=None):
+        self.fn, self.kind, self.stackable, self.on_states, self.stack = fn, kind, stackable, on_states, stack
 
     def __call__(self, obs):
         return self.fn(obs)
@@ -89,16 +102,22 @@ def as_policy(policy) -> _Policy:
             is_torch = False
         if is_torch:
             stack = policy.spec() if hasattr(policy, "spec") and hasattr(policy, "weights") else None
-            return _Policy(_torch_probs(policy), "probs", stackable=stack and ("policy_network", repr(stack)))
+            return _Policy(_torch_probs(policy), "probs", stackable=stack and ("policy_network", repr(stack)),
+                           stack=_stacked)
         return _Policy(probs, "probs")
     act = getattr(policy, "act", None)
     if callable(act):
         return _Policy(act, "actions")
+    act_states = getattr(policy, "act_states", None)
+    if callable(act_states):
+        stack = getattr(type(policy), "stack", None)
+        return _Policy(act_states, "actions", on_states=True, stack=stack and (lambda ps: stack(ps).act_states),
+                       stackable=stack and ("states", type(policy).__module__, type(policy).__qualname__))
     if callable(policy):
         return _Policy(policy, "auto")
     raise TypeError(
-        f"a policy must have a probabilities(obs) or act(obs) method or be callable obs -> probabilities "
-        f"or obs -> actions, got {type(policy).__name__}"
+        f"a policy must have a probabilities(obs), act(obs) or act_states(states) method or be callable "
+        f"obs -> probabilities or obs -> actions, got {type(policy).__name__}"
     )
 
 
@@ -202,48 +221,48 @@ def _concat(parts, seed, greedy):
 
 # ------------------------------------------------------------ the runners
 def _run_cartpole(policies, groups, episodes, seed, task, greedy, record_states):
+    """The episodes of P policies on the one episode loop (:func:`cartpole_course.system.rollout.run_episodes`)."""
     P, E = len(policies), len(episodes)
-    env = CartPoleVecEnv(P * E, task=task, autoreset_mode="disabled")
-    obs, _ = env.reset(seed=[seed + int(e) for e in episodes] * P)
+    if record_states and task.max_episode_steps is None:
+        raise ValueError("record_states needs a task with max_episode_steps (the arrays' length)")
+    # episode e starts where reset(seed=seed + e) starts, the same start for every policy
+    first = CartPoleVecEnv(E, task=task, autoreset_mode="disabled")
+    first.reset(seed=[seed + int(e) for e in episodes])
+    starts = np.tile(first.state, (P, 1))
     streams = UniformStreams([np.random.default_rng((seed, int(e))) for e in episodes])
     every = np.arange(E)
-    lengths = np.zeros(P * E, dtype=np.int64)
-    returns = np.zeros(P * E)
-    max_speed = np.abs(env.state[:, 1])
+    on_states = [policies[members[0]].on_states for members, _ in groups]
+    observe, read_states = not all(on_states), any(on_states)
+    actions = np.zeros((P, E), dtype=np.int64)
+
+    def controller(t, states, memory):
+        u = streams.draw(every)[:, 0]  # (E,): step t of episode e, the same for every policy
+        o = task.observe(states, memory).reshape(P, E, -1) if observe else None
+        s = states.reshape(P, E, 4).copy() if read_states else None  # a copy: the policies cannot move the carts
+        for members, fn in groups:
+            policy = policies[members[0]]
+            x = s if policy.on_states else o
+            if fn is None:
+                actions[members[0]] = _actions(policy, x[members[0]], u, greedy, task.n_actions, members[0])
+                continue
+            out = fn(x[members])  # a stack of policies: one call for the group
+            if policy.kind == "actions":
+                actions[members] = out
+            else:
+                actions[members] = out.argmax(-1) if greedy else sample_actions(out, u)
+        return actions.reshape(-1)
+
+    ep = run_episodes(task, controller, starts, record=record_states)
+    shape = (P, E)
     states = rewards = None
     if record_states:
-        if task.max_episode_steps is None:
-            raise ValueError("record_states needs a task with max_episode_steps (the arrays' length)")
         T = task.max_episode_steps
-        states = np.full((P * E, T + 1, 4), np.nan)
-        states[:, 0] = env.state
-        rewards = np.zeros((P * E, T))
-    actions = np.zeros((P, E), dtype=np.int64)
-    active = np.ones(P * E, dtype=bool)
-    while active.any():
-        u = streams.draw(every)[:, 0]  # (E,): step t of episode e, the same for every policy
-        o = obs.reshape(P, E, -1)
-        for members, fn in groups:
-            if fn is not None:  # stacked PolicyNetworks: one forward pass for the group
-                probs = fn(o[members])
-                actions[members] = probs.argmax(-1) if greedy else sample_actions(probs, u)
-            else:
-                p = members[0]
-                actions[p] = _actions(policies[p], o[p], u, greedy, task.n_actions, p)
-        obs, r, term, trunc, _ = env.step(actions.reshape(-1))
-        returns += r
-        lengths += active
-        max_speed = np.where(active, np.maximum(max_speed, np.abs(env.state[:, 1])), max_speed)
-        if record_states:
-            t = env.steps
-            idx = np.flatnonzero(active)
-            states[idx, t[idx]] = env.state[idx]
-            rewards[idx, t[idx] - 1] = r[idx]
-        active = ~(term | trunc)
-    shape = (P, E)
-    return Evaluation(lengths.reshape(shape), returns.reshape(shape), env._terminated.copy().reshape(shape),
-                      max_speed.reshape(shape), None if states is None else states.reshape(P, E, *states.shape[1:]),
-                      None if rewards is None else rewards.reshape(P, E, -1), seed, greedy)
+        states = np.ascontiguousarray(ep.states.transpose(1, 0, 2))  # (P * E, T + 1, 4)
+        states[np.arange(T + 1) > ep.lengths[:, None]] = np.nan  # NaN after the end
+        states = states.reshape(P, E, T + 1, 4)
+        rewards = np.ascontiguousarray(ep.rewards.T).reshape(P, E, T)
+    return Evaluation(ep.lengths.reshape(shape), ep.returns.reshape(shape), ep.terminated.reshape(shape),
+                      ep.max_speed.reshape(shape), states, rewards, seed, greedy)
 
 
 def _run_gymnasium(policies, episodes, seed, env_id, env_kwargs, greedy, record_states):
@@ -307,14 +326,14 @@ def _chunk(args):
 
 
 def _group(raw, adapted):
-    """Stack PolicyNetworks of one architecture (one forward pass each step); the others alone."""
+    """Stack the policies that stack (PolicyNetworks of one architecture, linear switches): one call per step each."""
     keys = {}
     for p, a in enumerate(adapted):
         keys.setdefault(a.stackable if a.stackable else ("alone", p), []).append(p)
     groups = []
     for key, members in keys.items():
-        if key[0] == "policy_network" and len(members) > 1:
-            groups.append((np.array(members), _stacked([raw[p] for p in members])))
+        if key[0] != "alone" and len(members) > 1:
+            groups.append((np.array(members), adapted[members[0]].stack([raw[p] for p in members])))
         else:
             groups.extend((np.array([p]), None) for p in members)
     return groups
