@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import numbers
 
 import numpy as np
@@ -125,12 +126,118 @@ def check_rewards(Rs, Ra, n, m):
     return Rs, Ra
 
 
+# --- numbers: integers (sizes, counts, seeds) and positive reals (limits, rates, gains) ---
+# The one check of each, with the house's two ways of wording a refusal:
+# * one error (``error``, ValueError by default) for both a wrong type and a wrong value,
+#   whose message states the whole requirement: "n must be an integer >= 1, got 2.5";
+# * a ``type_error`` (TypeError) distinct from ``error``: each message then says its
+#   half, the TypeError the type ("steps must be an integer, got 2.5 (float)"), the
+#   ValueError the bound ("steps must be >= 1, got 0").
+# ``what`` replaces the generated phrase in both messages ("a non-zero integer (-1: all
+# cores)"); ``note`` is appended to each phrase in parentheses (a unit "N", "s", or a
+# hint "inf: no limit"). A non-number's message adds its type: "got '3' (str)".
+def _refuse(error, name, phrase, value, typed=False):
+    got = f"{value!r} ({type(value).__name__})" if typed else repr(value)
+    raise error(f"{name} must be {phrase}, got {got}")
+
+
+def _noted(phrase: str, note) -> str:
+    return f"{phrase} ({note})" if note else phrase
+
+
+def _alternatives(allow) -> tuple[str, str]:
+    """The ("None or ", " or -1") around a phrase, for the values ``allow`` lets through (inf: see positive_real)."""
+    others = [str(a) for a in allow if a is not None and a != math.inf]
+    return ("None or " if any(a is None for a in allow) else ""), "".join(f" or {a}" for a in others)
+
+
+def integer(value, name: str, least=None, most=None, *, allow=(), exclude=(), error=ValueError,
+            type_error=None, what=None, note=None):
+    """``value`` as an int: an integer (a numpy integer too; a bool or a float is refused) in ``[least, most]``.
+
+    ``least``/``most`` may be None (unbounded). ``allow`` holds values accepted besides
+    (``None``, or ``-1`` beside ``least=1``), returned as they are; ``exclude`` integers
+    refused inside the bounds (``0`` for a non-zero count of jobs). The errors and
+    messages follow the two styles described above: by default a ValueError
+    "{name} must be an integer >= 1, got 0" for both failures.
+    """
+    if value is None and any(a is None for a in allow):
+        return None
+    if least is not None and most is not None:
+        bound = f"in [{least}, {most}]"
+    elif least is not None or most is not None:
+        bound = f">= {least}" if least is not None else f"<= {most}"
+    else:
+        bound = ""
+    if exclude:
+        bound = (bound + " and " if bound else "") + "other than " + " or ".join(str(e) for e in exclude)
+    before, after = _alternatives(allow)
+    split = type_error is not None and type_error is not error
+    full = what or _noted(f"{before}an integer{' ' + bound if bound else ''}{after}", note)
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        phrase = what or (_noted(f"{before}an integer{after}", note) if split else full)
+        _refuse(type_error or error, name, phrase, value, typed=True)
+    v = int(value)
+    if v in allow:
+        return v
+    if (least is not None and v < least) or (most is not None and v > most) or v in exclude:
+        phrase = what or (_noted(f"{bound}{after}", note) if split else full)
+        _refuse(error, name, phrase, value)
+    return v
+
+
+def positive_int(value, name: str, least: int = 1) -> int:
+    """An integer >= ``least`` (a size, a count), as int: a TypeError for a non-integer, a ValueError below.
+
+    Both messages state the whole requirement: "obs_dim must be an integer >= 1, got 0".
+    """
+    return integer(value, name, least, type_error=TypeError, what=f"an integer >= {least}")
+
+
+def positive_real(value, name: str, *, zero=False, most=None, allow=(), error=ValueError, type_error=None,
+                  kind="a number", what=None, note=None):
+    """``value`` as a float: a real number (numpy's too; a bool is refused), finite and > 0 (``zero``: >= 0).
+
+    With ``most`` it must be in (0, most] ([0, most] with ``zero``), and the phrase
+    says so: "gamma must be in (0, 1], got 1.5".
+    ``allow`` holds values accepted besides, returned as they are: ``None``, or
+    ``math.inf`` for "no limit" (the phrase then reads "a number > 0", not "a finite
+    number > 0"; a ``note`` such as "inf: no limit" says so). ``kind`` names the type
+    in a type error ("a real number"). The errors and messages follow the two styles
+    described above: by default a ValueError "{name} must be a finite number > 0,
+    got -1.0" for both failures.
+    """
+    if value is None and any(a is None for a in allow):
+        return None
+    op = ">= 0" if zero else "> 0"
+    before, after = _alternatives(allow)
+    finite = math.inf not in allow
+    split = type_error is not None and type_error is not error
+    noun = kind.split(" ", 1)[1] if kind.startswith(("a ", "an ")) else kind
+    if most is not None:
+        interval = f"in {'[' if zero else '('}0, {most:g}]"
+        full = what or _noted(f"{before}{interval}{after}", note)
+    else:
+        full = what or _noted(f"{before}{'a finite ' + noun if finite else kind} {op}{after}", note)
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        phrase = what or (_noted(f"{before}{kind}{after}", note) if split else full)
+        _refuse(type_error or error, name, phrase, value, typed=True)
+    try:
+        v = float(value)
+    except OverflowError:  # an int beyond float's range
+        v = math.inf if value > 0 else -math.inf
+    if v in allow:
+        return v
+    if math.isnan(v) or math.isinf(v) or v < 0 or (v == 0 and not zero) or (most is not None and v > most):
+        short = interval if most is not None else f"{'finite and ' if finite else ''}{op}"
+        phrase = what or (_noted(f"{short}{after}", note) if split else full)
+        _refuse(error, name, phrase, value)
+    return v
+
+
 def positive_dt(dt, name="dt"):
-    if isinstance(dt, bool) or not isinstance(dt, numbers.Real):
-        raise TypeError(f"{name} must be a real number (s), got {type(dt).__name__}")
-    if not np.isfinite(dt) or dt <= 0:
-        raise ValueError(f"{name} must be finite and > 0 (s), got {dt!r}")
-    return float(dt)
+    """A time step (s): a TypeError for a non-number, a ValueError unless finite and > 0."""
+    return positive_real(dt, name, type_error=TypeError, kind="a real number", note="s")
 
 
 # --- tolerances (basins, metrics) ---------------------------------------------------
@@ -209,12 +316,3 @@ def check_file_kind(path, expected: str, accept: tuple, what: str = "path", erro
     if not kind.startswith(tuple(accept)):
         raise error(f"{what} {path}: expected {expected}, but found {kind}")
     return kind
-
-
-def positive_int(value, name: str, least: int = 1) -> int:
-    """An integer >= ``least`` (a size, a count), as int: a TypeError for a non-integer, a ValueError below."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an integer >= {least}, got {value!r} ({type(value).__name__})")
-    if value < least:
-        raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
-    return int(value)

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .._validate import tolerances
+from .._validate import integer, positive_real, tolerances
 from ..control.basins import DEFAULT_TOL
 from ..params import CartPoleParams
 from ..system.physics import step_unchecked
@@ -78,11 +78,7 @@ class Plant:
     def __post_init__(self):
         if not isinstance(self.params, CartPoleParams):
             raise TypeError(f"params must be a CartPoleParams, got {type(self.params).__name__}")
-        if self.force_limit is not None:
-            if not (isinstance(self.force_limit, (int, float)) and math.isfinite(self.force_limit)
-                    and self.force_limit > 0):
-                raise ValueError(f"force_limit must be None or a finite number > 0 (N), got {self.force_limit!r}")
-            object.__setattr__(self, "force_limit", float(self.force_limit))
+        object.__setattr__(self, "force_limit", positive_real(self.force_limit, "force_limit", allow=(None,), note="N"))
         for name in ("sensor_noise", "push"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
@@ -151,16 +147,10 @@ class Trial:
             raise ValueError(f"keys must have shape ({s.shape[0]},), one per start, got {keys.shape}")
         if self.rule not in ("survive", "hold"):
             raise ValueError(f"rule must be 'survive' or 'hold', got {self.rule!r}")
-        if isinstance(self.steps, bool) or not isinstance(self.steps, (int, np.integer)) or self.steps < 1:
-            raise ValueError(f"steps must be an integer >= 1, got {self.steps!r}")
-        if isinstance(self.hold_steps, bool) or not isinstance(self.hold_steps, (int, np.integer)) \
-                or not 0 <= self.hold_steps <= self.steps:
-            raise ValueError(f"hold_steps must be an integer in [0, steps] = [0, {self.steps}], "
-                             f"got {self.hold_steps!r}")
+        integer(self.steps, "steps", 1)
+        integer(self.hold_steps, "hold_steps", 0, self.steps, what=f"an integer in [0, steps] = [0, {self.steps}]")
         for name in ("x_limit", "theta_limit"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.number)) or not v > 0:
-                raise ValueError(f"{name} must be a number > 0 (inf: no limit), got {v!r}")
+            positive_real(getattr(self, name), name, allow=(math.inf,), note="inf: no limit")
         if not np.all(np.isfinite(s)):
             raise ValueError("starts must be finite, got NaN or inf")
         object.__setattr__(self, "starts", s)

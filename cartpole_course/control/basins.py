@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import check_params, tolerances
+from .._validate import check_params, integer, tolerances
 from ..params import CartPoleParams
 from ..system.simulate import simulate, wrap_angle
 
@@ -169,10 +169,7 @@ def basin_of_attraction(
     if not callable(policy):
         raise TypeError(f"policy must be callable, got {type(policy).__name__}")
     for name, val, low in (("steps", steps, 1), ("hold_steps", hold_steps, 0)):
-        if isinstance(val, bool) or not isinstance(val, (int, np.integer)):
-            raise TypeError(f"{name} must be an integer, got {type(val).__name__}")
-        if val < low:
-            raise ValueError(f"{name} must be >= {low}, got {val}")
+        integer(val, name, low, type_error=TypeError)
     if hold_steps > steps:
         raise ValueError(f"hold_steps must be <= steps, got hold_steps={hold_steps}, steps={steps}")
     t = tolerances(tol)

@@ -22,11 +22,12 @@ of :func:`cartpole_course.pfl.collocated_force`.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
-from .._validate import as_state, check_params
+from .._validate import as_state, check_params, positive_real
 from ..params import CartPoleParams
 from .pfl import collocated_force
 from ..system.simulate import wrap_angle
@@ -56,12 +57,8 @@ def pendulum_energy(state, params: CartPoleParams) -> np.ndarray:
     return 0.5 * inertia * s[..., 3] ** 2 + m * params.gravity * ell * (np.cos(s[..., 2]) - 1.0)
 
 
-def _positive(value, name, allow_zero=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a number, got {type(value).__name__}")
-    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        raise ValueError(f"{name} must be finite and {'>= 0' if allow_zero else '> 0'}, got {value!r}")
-    return float(value)
+#: A gain or limit: a TypeError for a non-number, a ValueError unless finite and > 0 (zero=True: >= 0).
+_positive = functools.partial(positive_real, type_error=TypeError)
 
 
 class EnergyShapingPolicy:
@@ -168,5 +165,5 @@ def energy_shaping_policy(params: CartPoleParams, k_energy=0.5, lqr_gain=None, f
     if switch_angle >= math.pi:
         raise ValueError(f"switch_angle must be < pi, got {switch_angle!r}")
     return EnergyShapingPolicy(params, k_energy, k, force_limit, switch_angle,
-                               _positive(k_position, "k_position", True),
-                               _positive(k_velocity, "k_velocity", True), _positive(kick, "kick", True))
+                               _positive(k_position, "k_position", zero=True),
+                               _positive(k_velocity, "k_velocity", zero=True), _positive(kick, "kick", zero=True))

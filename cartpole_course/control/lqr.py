@@ -22,13 +22,11 @@ python-control and scipy for the rest.
 
 from __future__ import annotations
 
-import numbers
-
 import numpy as np
 import scipy.linalg
 
-from .._validate import (as_matrix, check_definite, check_params, check_rewards, check_system, positive_dt,
-                        weight_matrix)
+from .._validate import (as_matrix, check_definite, check_params, check_rewards, check_system, integer,
+                        positive_dt, weight_matrix)
 from ..system.linearization import linearize
 from ..params import CartPoleParams
 
@@ -333,10 +331,7 @@ def finite_horizon_lqr(Ts, Ta, Rs, Ra, horizon: int, return_sequence: bool = Fal
     Ts, Ta = check_system(Ts, Ta)
     n, m = Ta.shape
     Rs, Ra = check_rewards(Rs, Ra, n, m)
-    if isinstance(horizon, bool) or not isinstance(horizon, numbers.Integral):
-        raise TypeError(f"horizon must be an int, got {horizon!r} of type {type(horizon).__name__}")
-    if horizon < 1:
-        raise ValueError(f"horizon must be >= 1, got {horizon}")
+    horizon = integer(horizon, "horizon", 1, type_error=TypeError)
     if not isinstance(return_sequence, bool):
         raise TypeError(f"return_sequence must be a bool, got {type(return_sequence).__name__}")
     V = np.zeros((n, n))

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import as_matrix, check_params
+from .._validate import as_matrix, check_params, integer
 from ..params import CartPoleParams
 from ..system.physics import step
 
@@ -109,10 +109,8 @@ def lyapunov_region(policy, P, params: CartPoleParams, force_limit=None, n_sampl
         raise TypeError(f"policy must be callable (states -> forces), got {type(policy).__name__}")
     P = _check_P(P)
     check_params(params)
-    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 1:
-        raise ValueError(f"n_samples must be an int >= 1, got {n_samples!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise TypeError(f"seed must be an int, got {type(seed).__name__}")
+    integer(n_samples, "n_samples", 1)
+    integer(seed, "seed", type_error=TypeError)
     level_track = params.x_threshold**2 / float(np.linalg.inv(P)[0, 0])
     c_max = level_track if level_max is None else float(level_max)
     if not math.isfinite(c_max) or c_max <= 0:

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .._validate import as_matrix, check_rewards, check_system
+from .._validate import as_matrix, check_rewards, check_system, integer, positive_real
 from .lqr import riccati_step
 from ..system.simulate import wrap_angle
 
@@ -80,17 +80,6 @@ class ConstrainedLQRSolution:
 
 
 # ------------------------------------------------------------------ checks
-def _number(value, name, allow_none=False):
-    if value is None and allow_none:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        alt = " or None" if allow_none else ""
-        raise TypeError(f"{name} must be a number{alt}, got {type(value).__name__}")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return float(value)
-
-
 @dataclass(frozen=True)
 class _Spec:
     """Validated problem data (cost form)."""
@@ -116,13 +105,8 @@ def _spec(Ts, Ta, Rs, Ra, horizon, force_limit, gamma, state_limit, terminal_rew
         raise ValueError(f"Ta must have shape ({n},) or ({n}, 1) (one force input), got {ta.shape}")
     rs, ra = check_rewards(Rs, Ra, n, 1)
     ta, ra = ta[:, 0], float(ra[0, 0])
-    if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)):
-        raise TypeError(f"horizon must be an integer, got {type(horizon).__name__}")
-    if horizon < 1:
-        raise ValueError(f"horizon must be >= 1, got {horizon}")
-    gamma = _number(gamma, "gamma")
-    if gamma > 1:
-        raise ValueError(f"gamma must be in (0, 1], got {gamma!r}")
+    horizon = integer(horizon, "horizon", 1, type_error=TypeError)
+    gamma = positive_real(gamma, "gamma", most=1, type_error=TypeError)
     if state_limit is not None:
         state_limit = np.asarray(state_limit, dtype=np.float64)
         if state_limit.shape != (n,) or np.isnan(state_limit).any() or (state_limit <= 0).any():
@@ -144,8 +128,9 @@ def _spec(Ts, Ta, Rs, Ra, horizon, force_limit, gamma, state_limit, terminal_rew
         raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
     if formulation not in ("sparse", "condensed"):
         raise ValueError(f"formulation must be 'sparse' or 'condensed', got {formulation!r}")
-    return _Spec(ts, ta, -rs, float(-ra), int(horizon), _number(force_limit, "force_limit", allow_none=True),
-                 gamma, state_limit, qn, solver.upper(), formulation)
+    if force_limit is not None:
+        force_limit = positive_real(force_limit, "force_limit", type_error=TypeError, kind="a number or None")
+    return _Spec(ts, ta, -rs, float(-ra), horizon, force_limit, gamma, state_limit, qn, solver.upper(), formulation)
 
 
 # ------------------------------------------------------------------ the QP

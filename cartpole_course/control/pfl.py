@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from .._validate import as_state, check_params
+from .._validate import as_state, check_params, positive_real
 from ..params import CartPoleParams
 from ..system.physics import _derivatives
 from ..system.simulate import wrap_angle
@@ -122,14 +122,6 @@ class PFLPolicy:
         return np.clip(force, -self.force_limit, self.force_limit)
 
 
-def _nonneg(value, name, strict):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a number, got {type(value).__name__}")
-    if not math.isfinite(value) or value < 0 or (strict and value == 0):
-        raise ValueError(f"{name} must be finite and {'> 0' if strict else '>= 0'}, got {value!r}")
-    return float(value)
-
-
 def pfl_policy(params: CartPoleParams, k_p=4.0, k_d=2.0, lqr_gain=None, force_limit=1.0,
                switch_angle=0.3) -> PFLPolicy:
     r"""Non-collocated PFL swing-up: :math:`\ddot\theta = -k_p \operatorname{wrap}(\theta) - k_d\dot\theta`, clipped.
@@ -164,11 +156,9 @@ def pfl_policy(params: CartPoleParams, k_p=4.0, k_d=2.0, lqr_gain=None, force_li
     if np.size(lqr_gain) != 4 or not np.all(np.isfinite(np.asarray(lqr_gain, dtype=np.float64))):
         raise ValueError(f"lqr_gain must be 4 finite numbers, got shape {np.shape(lqr_gain)}")
     k = np.asarray(lqr_gain, dtype=np.float64).reshape(4)
-    if isinstance(force_limit, bool) or not isinstance(force_limit, (int, float, np.integer, np.floating)) \
-            or not force_limit > 0:
-        raise ValueError(f"force_limit must be a number > 0 (inf for none), got {force_limit!r}")
-    switch_angle = _nonneg(switch_angle, "switch_angle", True)
+    force_limit = positive_real(force_limit, "force_limit", allow=(math.inf,), note="inf for none")
+    switch_angle = positive_real(switch_angle, "switch_angle", type_error=TypeError)
     if switch_angle >= math.pi:
         raise ValueError(f"switch_angle must be < pi, got {switch_angle!r}")
-    return PFLPolicy(params, _nonneg(k_p, "k_p", True), _nonneg(k_d, "k_d", False), k, float(force_limit),
-                     switch_angle)
+    return PFLPolicy(params, positive_real(k_p, "k_p", type_error=TypeError),
+                     positive_real(k_d, "k_d", zero=True, type_error=TypeError), k, force_limit, switch_angle)

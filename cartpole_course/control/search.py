@@ -27,13 +27,12 @@ half-length during the search is ``x_max`` (the rollouts freeze outside it).
 from __future__ import annotations
 
 import itertools
-import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import as_state, check_params
+from .._validate import as_state, check_params, integer, positive_real
 from ..params import CartPoleParams
 from ..system.simulate import simulate, wrap_angle
 
@@ -170,12 +169,9 @@ def _checked(state, params, gains, references, depth, force_limit, x_max, reward
     g = reference_gains(params, refs) if gains is None else np.asarray(gains, dtype=np.float64)
     if refs.ndim != 2 or g.shape != (refs.shape[0], 5):
         raise ValueError(f"gains must have shape ({refs.shape[0]}, 5) to match references, got {g.shape}")
-    if isinstance(depth, bool) or not isinstance(depth, (int, np.integer)) or not 1 <= depth <= 6:
-        raise ValueError(f"depth must be an integer in 1..6, got {depth!r}")
+    integer(depth, "depth", 1, 6, what="an integer in 1..6")
     for name, v in (("force_limit", force_limit), ("x_max", x_max), ("gamma", gamma)):
-        number = isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
-        if not number or not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        positive_real(v, name)
     if reward_at not in ("mean", "end"):
         raise ValueError(f"reward_at must be 'mean' or 'end', got {reward_at!r}")
     return s, params.replace(x_threshold=float(x_max)), g, refs
@@ -326,8 +322,7 @@ def swing_up(state0, n_macros, params=None, gains=None, references=None, depth=4
     """
     params = CartPoleParams.blog() if params is None else params
     s, p, g, refs = _checked(state0, params, gains, references, depth, force_limit, x_max, reward_at, gamma)
-    if isinstance(n_macros, bool) or not isinstance(n_macros, (int, np.integer)) or n_macros < 1:
-        raise ValueError(f"n_macros must be an integer >= 1, got {n_macros!r}")
+    integer(n_macros, "n_macros", 1)
     states, forces, chosen, dtimes = [s[None]], [], [], []
     for _ in range(int(n_macros)):
         d = forward_search(s, params, g, refs, depth, force_limit, x_max, reward_at, gamma)

@@ -36,7 +36,7 @@ import time
 
 import numpy as np
 
-from .._validate import as_state, check_params
+from .._validate import as_state, check_params, integer, positive_real
 from ..control.basins import DEFAULT_TOL
 from ..control.energy import energy_shaping_policy
 from .tree import LQRTree, quadratic_forms
@@ -70,17 +70,8 @@ def check_region(region) -> np.ndarray:
 
 
 def _check_force_limit(force_limit) -> float:
-    if isinstance(force_limit, bool) or not isinstance(force_limit, numbers.Real):
-        raise TypeError(f"force_limit must be a number (N), got {type(force_limit).__name__}")
-    if not (math.isfinite(force_limit) and force_limit > 0):
-        raise ValueError(f"force_limit must be finite and > 0 (N), got {force_limit!r}")
-    return float(force_limit)
-
-
-def _int(value, name, low):
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
+    """The force limit (N): a TypeError for a non-number, a ValueError unless finite and > 0."""
+    return positive_real(force_limit, "force_limit", type_error=TypeError, note="N")
 
 
 def _number_in(value, name, low, high, low_open=True, high_open=False) -> float:
@@ -191,8 +182,8 @@ def run_tree(tree: LQRTree, states0, horizon: int, *, planner=None, check_every:
     s = np.array(as_state(states0, name="states0"))
     if s.ndim != 2:
         raise ValueError(f"states0 must have shape (n, 4), got shape {s.shape}")
-    horizon = _int(horizon, "horizon", 0)
-    check_every = _int(check_every, "check_every", 1)
+    horizon = integer(horizon, "horizon", 0)
+    check_every = integer(check_every, "check_every", 1)
     _number_in(deep, "deep", 0.0, 1.0)
     if planner is not None and not callable(planner):
         raise TypeError(f"planner must be None or a batched policy states (n, 4) -> forces (n,), "
@@ -473,17 +464,16 @@ def build_tree(params: CartPoleParams, force_limit, region, seed, *, Q=(1.0, 1.0
     check_params(params)
     force_limit = _check_force_limit(force_limit)
     region = check_region(region)
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
-        raise TypeError(f"seed must be an int, got {type(seed).__name__}")
+    integer(seed, "seed", type_error=TypeError)
     for name, value, low in (("n_consecutive", n_consecutive, 1), ("batch_size", batch_size, 1),
                              ("max_rounds", max_rounds, 1), ("max_branches", max_branches, 0),
                              ("branches_per_round", branches_per_round, 1), ("horizon", horizon, 1),
                              ("entry_stride", entry_stride, 1), ("check_every", check_every, 1),
                              ("final_batch", final_batch, 1), ("final_rounds", final_rounds, 0)):
-        _int(value, name, low)
-    _int(goal_samples, "goal_samples", 1)
-    _int(backbone_horizon, "backbone_horizon", 1)
-    _int(backbone_iterations, "backbone_iterations", 1)
+        integer(value, name, low)
+    integer(goal_samples, "goal_samples", 1)
+    integer(backbone_horizon, "backbone_horizon", 1)
+    integer(backbone_iterations, "backbone_iterations", 1)
     _number_in(final_margin, "final_margin", 0.0, 1.0, high_open=True)
     _number_in(plan_force_fraction, "plan_force_fraction", 0.0, 1.0)
     _number_in(deep, "deep", 0.0, 1.0)

@@ -34,12 +34,11 @@ several.
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import check_params, tolerances
+from .._validate import check_params, integer, positive_real, tolerances
 from ..control.basins import DEFAULT_TOL
 from ..params import CartPoleParams
 from ..system.physics import step_unchecked
@@ -173,14 +172,13 @@ def energy_reach(params: CartPoleParams, force_limit: float, steps: int, *, n_th
     ValueError, TypeError
         For a force limit <= 0, negative steps, a grid smaller than 8 or a non-positive ``omega_max``.
     """
-    from .build import _check_force_limit, _int
+    from .build import _check_force_limit
 
     p = check_params(params)
     force_limit = _check_force_limit(force_limit)
-    steps = _int(steps, "steps", 0)
-    n_theta, n_theta_dot = _int(n_theta, "n_theta", 8), _int(n_theta_dot, "n_theta_dot", 8)
-    if not (isinstance(omega_max, numbers.Real) and np.isfinite(omega_max) and omega_max > 0):
-        raise ValueError(f"omega_max must be a finite number > 0 (rad/s), got {omega_max!r}")
+    steps = integer(steps, "steps", 0)
+    n_theta, n_theta_dot = integer(n_theta, "n_theta", 8), integer(n_theta_dot, "n_theta_dot", 8)
+    omega_max = positive_real(omega_max, "omega_max", note="rad/s")
     theta = -np.pi + np.arange(n_theta) * (2 * np.pi / n_theta)
     omegas = np.linspace(-omega_max, omega_max, n_theta_dot)
     TH, OM = np.meshgrid(theta, omegas, indexing="ij")

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..system import symbolic
-from .._validate import as_state, check_params
+from .._validate import as_state, check_params, integer, positive_real
 from ..params import CartPoleParams
 from ..system.physics import step_unchecked
 from ..system.simulate import wrap_angle
@@ -208,10 +208,8 @@ def ilqr(params: CartPoleParams, state0, horizon: int, force_limit: float, *, ta
     s0 = s0[None] if s0.ndim == 1 else s0
     if s0.ndim != 2:
         raise ValueError(f"state0 must have shape (B, 4) or (4,), got {np.shape(state0)}")
-    if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
-        raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
-    if not (isinstance(force_limit, (int, float)) and math.isfinite(force_limit) and force_limit > 0):
-        raise ValueError(f"force_limit must be finite and > 0, got {force_limit!r}")
+    integer(horizon, "horizon", 1)
+    positive_real(force_limit, "force_limit", what="finite and > 0")
     B, N = s0.shape[0], int(horizon)
     tgt = np.zeros(4) if target is None else as_state(target, name="target")
     w = np.zeros((B, N)) if w0 is None else np.array(w0, dtype=np.float64)

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validate import as_state, check_params
+from .._validate import as_state, check_params, positive_real
 from ..params import CartPoleParams
 from ..system.physics import step_unchecked
 
@@ -309,16 +309,11 @@ class LQRTree:
 
 def _check_tree(tree: "LQRTree") -> None:
     """Refuse a tree whose fields do not fit each other (shapes, index ranges), naming the field."""
-    import numbers
-
     check_params(tree.params, "LQRTree.params")
-    fl = tree.force_limit
-    if isinstance(fl, bool) or not isinstance(fl, numbers.Real) or not (math.isfinite(fl) and fl > 0):
-        raise ValueError(f"LQRTree.force_limit must be a finite number > 0 (N), got {fl!r}")
+    positive_real(tree.force_limit, "LQRTree.force_limit", note="N")
     if np.shape(tree.Q) != (4,) or not np.all(np.isfinite(np.asarray(tree.Q, dtype=np.float64))):
         raise ValueError(f"LQRTree.Q must be 4 finite diagonal weights, shape (4,), got shape {np.shape(tree.Q)}")
-    if isinstance(tree.R, bool) or not isinstance(tree.R, numbers.Real) or not (math.isfinite(tree.R) and tree.R > 0):
-        raise ValueError(f"LQRTree.R must be a finite number > 0, got {tree.R!r}")
+    positive_real(tree.R, "LQRTree.R")
     for name in _NODE_FIELDS:
         value = getattr(tree, name)
         if not isinstance(value, np.ndarray):
@@ -400,13 +395,9 @@ class TreePolicy:
     """
 
     def __init__(self, tree: LQRTree, tol: float = 0.1):
-        import numbers
-
         if not isinstance(tree, LQRTree):
             raise TypeError(f"TreePolicy: tree must be an LQRTree, got {type(tree).__name__}")
-        if isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not (math.isfinite(tol) and tol > 0):
-            raise ValueError(f"TreePolicy: tol must be a finite number > 0, got {tol!r}")
-        self.tree, self.tol = tree, float(tol)
+        self.tree, self.tol = tree, positive_real(tol, "TreePolicy: tol")
         self.reset()
 
     def reset(self):

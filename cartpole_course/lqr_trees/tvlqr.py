@@ -41,7 +41,7 @@ import control
 import numpy as np
 
 from ..control import lqr
-from .._validate import as_matrix, as_state, check_params
+from .._validate import as_matrix, as_state, check_params, positive_real
 from .plan import euler_jacobians
 from ..params import CartPoleParams
 from ..system.physics import step_unchecked
@@ -73,9 +73,7 @@ def _weights(Q, R):
     Q = as_matrix(np.diag(np.asarray(Q, dtype=np.float64)) if np.ndim(Q) == 1 else Q, (4, 4), "Q")
     if not np.allclose(Q, Q.T) or np.min(np.linalg.eigvalsh(Q)) < 0:
         raise ValueError("Q must be symmetric positive semidefinite")
-    if isinstance(R, bool) or not np.isscalar(R) or not np.isfinite(R) or R <= 0:
-        raise ValueError(f"R must be a finite number > 0, got {R!r}")
-    return Q, float(R)
+    return Q, positive_real(R, "R")
 
 
 def goal_lqr(params: CartPoleParams, Q, R):

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..control import lqr
-from .._validate import as_state, check_params
+from .._validate import as_state, check_params, integer
 from ..system.linearization import linearize
 from ..params import CartPoleParams
 from ..system.simulate import wrap_angle
@@ -42,8 +42,7 @@ def control_points(n: int, seed: int, theta_range=(-np.pi / 2, np.pi / 2), theta
     The origin, if included, is the first point; the others are uniform in the
     two ranges, drawn from ``numpy.random.default_rng(seed)``.
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-        raise ValueError(f"n must be an integer >= 0, got {n!r}")
+    integer(n, "n", 0)
     rng = np.random.default_rng(seed)
     pts = np.column_stack([rng.uniform(*theta_range, size=n), rng.uniform(*theta_dot_range, size=n)])
     return np.vstack([np.zeros((1, 2)), pts]) if include_origin else pts

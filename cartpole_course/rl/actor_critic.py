@@ -56,7 +56,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .._validate import positive_int
+from .._validate import integer, positive_int, positive_real
 from ..params import CartPoleParams
 from ..system.task import CartPoleTask
 from .nets import check_obs_size, init_layer, linear, mlp, register_network, sample_actions
@@ -173,29 +173,18 @@ class ActorCriticConfig:
 
     def __post_init__(self):
         for name in ("seed", "epochs", "rollouts", "depth"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-                raise TypeError(f"ActorCriticConfig.{name} must be an integer, got {v!r}")
-            low = 0 if name == "seed" else 1
-            if v < low:
-                raise ValueError(f"ActorCriticConfig.{name} must be >= {low}, got {v}")
+            integer(getattr(self, name), f"ActorCriticConfig.{name}", 0 if name == "seed" else 1, type_error=TypeError)
         for name in FIXES:
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise TypeError(f"ActorCriticConfig.{name} is a switch: True or False, got {getattr(self, name)!r}")
-        g = self.gamma
-        if isinstance(g, bool) or not isinstance(g, (int, float)) or not (0.0 < g <= 1.0):
-            raise ValueError(f"ActorCriticConfig.gamma must be in (0, 1], got {g!r}")
+        positive_real(self.gamma, "ActorCriticConfig.gamma", most=1)
         if self.advantage not in ADVANTAGES:
             raise ValueError(f"ActorCriticConfig.advantage must be one of {ADVANTAGES}, got {self.advantage!r}")
         for name in ("force", "x_limit", "learning_rate", "sgd_learning_rate", "huber_delta", "max_standardized",
                      "max_gradient"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
-                raise ValueError(f"ActorCriticConfig.{name} must be a finite number > 0, got {v!r}")
+            positive_real(getattr(self, name), f"ActorCriticConfig.{name}")
         for name in ("w_reg_policy", "w_reg_value"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"ActorCriticConfig.{name} must be a finite number >= 0, got {v!r}")
+            positive_real(getattr(self, name), f"ActorCriticConfig.{name}", zero=True)
         for name in ("policy_hidden", "value_hidden"):
             sizes = tuple(getattr(self, name))
             if not sizes or any(isinstance(h, bool) or not isinstance(h, (int, np.integer)) or h < 1 for h in sizes):

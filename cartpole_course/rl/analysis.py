@@ -20,6 +20,8 @@ import joblib
 import numpy as np
 import scipy.optimize
 
+from .._validate import integer
+
 
 __all__ = ["SineFit", "checkpoints_reached", "concat_results", "direction_reversals", "fit_sine", "train_many",
            "turning_points"]
@@ -53,11 +55,10 @@ def train_many(jobs, n_jobs: int = 1) -> list:
     jobs = [(config, list(seeds)) for config, seeds in jobs]
     if not jobs:
         raise ValueError("train_many needs at least one (config, seeds) job, got 0")
-    if isinstance(n_jobs, bool) or not isinstance(n_jobs, (int, np.integer)) or n_jobs == 0:
-        raise ValueError(f"n_jobs must be a non-zero integer (-1: all cores), got {n_jobs!r}")
+    n_jobs = integer(n_jobs, "n_jobs", exclude=(0,), what="a non-zero integer (-1: all cores)")
     if n_jobs == 1 or len(jobs) == 1:
         return [_train(c, s) for c, s in jobs]
-    workers = min(len(jobs), joblib.cpu_count() if n_jobs < 0 else int(n_jobs))
+    workers = min(len(jobs), joblib.cpu_count() if n_jobs < 0 else n_jobs)
     return joblib.Parallel(n_jobs=workers)(joblib.delayed(_train)(c, s) for c, s in jobs)
 
 

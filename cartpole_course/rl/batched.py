@@ -33,6 +33,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from .._validate import integer
 from .evaluate import TEST_SEED, evaluate_policies
 from .nets import PolicyNetwork, StackedPolicy, check_obs_size, mlp, sample_actions, stacked_linear  # noqa: F401
 from .reinforce import ReinforceConfig, ReinforceResult, update_policy
@@ -58,8 +59,7 @@ def check_seeds(seeds) -> list:
     if not seeds:
         raise ValueError("seeds must contain at least one seed, got 0 seeds")
     for s in seeds:
-        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
-            raise ValueError(f"seeds must be non-negative integers, got {s!r}")
+        integer(s, "seeds", 0, what="non-negative integers")
     if len({int(s) for s in seeds}) != len(seeds):
         raise ValueError("seeds must be distinct (a repeated seed repeats the same run)")
     return [int(s) for s in seeds]

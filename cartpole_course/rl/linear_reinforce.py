@@ -34,6 +34,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .._validate import integer, positive_real
 from ..control.quadratic_task import QuadraticTask
 
 __all__ = ["LinearReinforceConfig", "LinearReinforceResult", "policy_gradient", "train"]
@@ -67,13 +68,9 @@ class LinearReinforceConfig:
 
     def __post_init__(self):
         for name in ("iterations", "episodes", "horizon", "seed"):
-            v = getattr(self, name)
-            low = 0 if name == "seed" else 1
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
-                raise ValueError(f"LinearReinforceConfig.{name} must be an integer >= {low}, got {v!r}")
+            integer(getattr(self, name), f"LinearReinforceConfig.{name}", 0 if name == "seed" else 1)
         for name in ("sigma", "learning_rate"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"LinearReinforceConfig.{name} must be > 0, got {getattr(self, name)!r}")
+            positive_real(getattr(self, name), f"LinearReinforceConfig.{name}")
         if not (0 <= self.beta1 < 1 and 0 <= self.beta2 < 1):
             raise ValueError("LinearReinforceConfig.beta1 and beta2 must be in [0, 1)")
         if not isinstance(self.task, QuadraticTask):

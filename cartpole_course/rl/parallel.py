@@ -42,8 +42,8 @@ import time
 from dataclasses import replace
 
 import joblib
-import numpy as np
 
+from .._validate import integer
 from .batched import BatchedResult, check_seeds, train_batched
 from .reinforce import ReinforceConfig
 from .runtime import progress_bar
@@ -81,13 +81,12 @@ def train_parallel(config: ReinforceConfig | None = None, seeds=(0,), *, n_jobs:
     """
     seeds = check_seeds(seeds)
     cfg = replace(config or ReinforceConfig(), **overrides)
-    if isinstance(n_jobs, bool) or not isinstance(n_jobs, (int, np.integer)) or n_jobs == 0:
-        raise ValueError(f"n_jobs must be a non-zero integer (-1: all cores), got {n_jobs!r}")
+    n_jobs = integer(n_jobs, "n_jobs", exclude=(0,), what="a non-zero integer (-1: all cores)")
     if seeds_per_job is None:
-        workers = joblib.cpu_count() if n_jobs < 0 else int(n_jobs)
+        workers = joblib.cpu_count() if n_jobs < 0 else n_jobs
         seeds_per_job = math.ceil(len(seeds) / max(1, min(workers, len(seeds))))
-    elif isinstance(seeds_per_job, bool) or not isinstance(seeds_per_job, (int, np.integer)) or seeds_per_job < 1:
-        raise ValueError(f"seeds_per_job must be an integer >= 1, got {seeds_per_job!r}")
+    else:
+        seeds_per_job = integer(seeds_per_job, "seeds_per_job", 1)
     chunks = [seeds[i: i + seeds_per_job] for i in range(0, len(seeds), seeds_per_job)]
     worker_cfg = replace(cfg, progress=False)  # workers are quiet; the bar counts finished chunks
     bar = progress_bar(len(chunks), cfg.progress, f"REINFORCE x {len(seeds)} seeds, {len(chunks)} jobs")

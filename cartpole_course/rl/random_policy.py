@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validate import integer
 from .evaluate import TEST_SEED, evaluate_policies
 from .vecenv import EpisodeBatch
 
@@ -34,9 +35,7 @@ class RandomPolicy:
     """
 
     def __init__(self, n_actions: int = 2, seed=0):
-        if isinstance(n_actions, bool) or not isinstance(n_actions, (int, np.integer)) or n_actions < 1:
-            raise ValueError(f"n_actions must be an integer >= 1, got {n_actions!r}")
-        self.n_actions = int(n_actions)
+        self.n_actions = integer(n_actions, "n_actions", 1)
         self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
 
     def probabilities(self, obs) -> np.ndarray:

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validate import integer, positive_real
 from ..control.quadratic_task import QuadraticTask
 
 __all__ = ["RandomSearchConfig", "RandomSearchResult", "train"]
@@ -63,16 +64,11 @@ class RandomSearchConfig:
 
     def __post_init__(self):
         for name in ("iterations", "directions", "horizon", "seed"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (0 if name == "seed" else 1):
-                raise ValueError(f"RandomSearchConfig.{name} must be an integer >= {0 if name == 'seed' else 1}, "
-                                 f"got {v!r}")
-        b = self.top_directions
-        if b is not None and not (isinstance(b, int) and 1 <= b <= self.directions):
-            raise ValueError(f"RandomSearchConfig.top_directions must be None or in [1, directions], got {b!r}")
+            integer(getattr(self, name), f"RandomSearchConfig.{name}", 0 if name == "seed" else 1)
+        integer(self.top_directions, "RandomSearchConfig.top_directions", 1, self.directions, allow=(None,),
+                what="None or in [1, directions]")
         for name in ("step_size", "noise"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"RandomSearchConfig.{name} must be > 0, got {getattr(self, name)!r}")
+            positive_real(getattr(self, name), f"RandomSearchConfig.{name}")
         if not isinstance(self.task, QuadraticTask):
             raise TypeError(f"RandomSearchConfig.task must be a QuadraticTask, got {type(self.task).__name__}")
         if np.shape(self.initial_gain) != (4,):
@@ -90,7 +86,7 @@ class RandomSearchConfig:
 
 
 # ---------------------------------------------------------------- policy
-# The policy is the gain itself, a = K s (QuadraticTask.rollouts applies it):
+# The policy is the gain itself, a = K s (QuadraticTask.rollouts plays it, a system.rollout.LinearFeedback):
 # K has shape (S, 4), one row per seed, in the course's sign convention.
 
 

@@ -40,7 +40,7 @@ import torch
 from torch import nn
 
 from ..system.envs import ENV_ID
-from .._validate import positive_int
+from .._validate import integer, positive_int, positive_real
 from ..params import CartPoleParams
 from ..system.rewards import get_reward
 from ..system.task import CartPoleTask
@@ -113,18 +113,11 @@ class ReinforceConfig:
     """tqdm progress bar: True, False, or None for automatic (terminal or Jupyter, not a book build)."""
 
     def __post_init__(self):
-        for name in ("seed", "episodes", "max_episode_steps", "hidden", "eval_every", "eval_episodes"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-                raise TypeError(f"ReinforceConfig.{name} must be an integer, got {v!r}")
-        for name, low in (("episodes", 1), ("max_episode_steps", 1), ("hidden", 1), ("eval_episodes", 1),
-                          ("seed", 0), ("eval_every", 0)):
-            if getattr(self, name) < low:
-                raise ValueError(f"ReinforceConfig.{name} must be >= {low}, got {getattr(self, name)}")
-        if not (0.0 <= self.gamma <= 1.0):
-            raise ValueError(f"ReinforceConfig.gamma must be in [0, 1], got {self.gamma!r}")
-        if not (self.learning_rate > 0 and math.isfinite(self.learning_rate)):
-            raise ValueError(f"ReinforceConfig.learning_rate must be > 0, got {self.learning_rate!r}")
+        for name, low in (("seed", 0), ("episodes", 1), ("max_episode_steps", 1), ("hidden", 1), ("eval_every", 0),
+                          ("eval_episodes", 1)):
+            integer(getattr(self, name), f"ReinforceConfig.{name}", low, type_error=TypeError)
+        positive_real(self.gamma, "ReinforceConfig.gamma", zero=True, most=1)
+        positive_real(self.learning_rate, "ReinforceConfig.learning_rate")
         if self.activation not in ACTIVATIONS:
             raise ValueError(f"ReinforceConfig.activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
         if self.truncation_bootstrap is not None and (
@@ -132,12 +125,9 @@ class ReinforceConfig:
                 or not math.isfinite(self.truncation_bootstrap)):
             raise ValueError("ReinforceConfig.truncation_bootstrap must be None or a finite number, "
                              f"got {self.truncation_bootstrap!r}")
-        if self.patience is not None and (not isinstance(self.patience, int) or self.patience < 1):
-            raise ValueError(f"ReinforceConfig.patience must be None or an integer >= 1, got {self.patience!r}")
+        integer(self.patience, "ReinforceConfig.patience", 1, allow=(None,))
         get_reward(self.reward, **self.reward_kwargs)  # unknown names fail here, with the list
-        steps = self.eval_max_steps
-        if steps is not None and (isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1):
-            raise ValueError(f"ReinforceConfig.eval_max_steps must be None or an integer >= 1, got {steps!r}")
+        integer(self.eval_max_steps, "ReinforceConfig.eval_max_steps", 1, allow=(None,))
         self.task  # noqa: B018  (the task checks params and forces)
 
     @property

@@ -55,6 +55,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .._validate import integer, positive_real
 from .tiles import TileCoder
 
 __all__ = ["ENVIRONMENTS", "SarsaConfig", "SarsaEnvironment", "SarsaPolicy", "SarsaResult", "action_values",
@@ -170,28 +171,16 @@ class SarsaConfig:
     """Keep a copy of the weights after each of these episodes (1 = after the first)."""
 
     def __post_init__(self):
-        for name in ("n", "n_tilings", "episodes", "seed"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-                raise TypeError(f"SarsaConfig.{name} must be an integer, got {v!r}")
         for name, least in (("n", 1), ("n_tilings", 1), ("episodes", 1), ("seed", 0)):
-            if getattr(self, name) < least:
-                raise ValueError(f"SarsaConfig.{name} must be >= {least}, got {getattr(self, name)}")
-        if not (isinstance(self.alpha, (int, float, np.number)) and math.isfinite(self.alpha) and self.alpha > 0):
-            raise ValueError(f"SarsaConfig.alpha must be a finite number > 0, got {self.alpha!r}")
-        if not (0.0 <= self.epsilon <= 1.0):
-            raise ValueError(f"SarsaConfig.epsilon must be in [0, 1], got {self.epsilon!r}")
-        if not (0.0 <= self.gamma <= 1.0):
-            raise ValueError(f"SarsaConfig.gamma must be in [0, 1], got {self.gamma!r}")
+            integer(getattr(self, name), f"SarsaConfig.{name}", least, type_error=TypeError)
+        positive_real(self.alpha, "SarsaConfig.alpha")
+        positive_real(self.epsilon, "SarsaConfig.epsilon", zero=True, most=1)
+        positive_real(self.gamma, "SarsaConfig.gamma", zero=True, most=1)
         if not (isinstance(self.initial_value, (int, float, np.number)) and math.isfinite(self.initial_value)):
             raise ValueError(f"SarsaConfig.initial_value must be a finite number, got {self.initial_value!r}")
         for name in ("epsilon_decay", "alpha_decay"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"SarsaConfig.{name} must be a finite number > 0, got {v!r}")
-        steps = self.max_episode_steps
-        if steps is not None and (isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1):
-            raise ValueError(f"SarsaConfig.max_episode_steps must be None or an integer >= 1, got {steps!r}")
+            positive_real(getattr(self, name), f"SarsaConfig.{name}")
+        integer(self.max_episode_steps, "SarsaConfig.max_episode_steps", 1, allow=(None,))
         if self.truncation not in ("bootstrap", "terminal"):
             raise ValueError(f"SarsaConfig.truncation must be 'bootstrap' or 'terminal', got {self.truncation!r}")
         if self.env_id not in ENVIRONMENTS:

@@ -25,6 +25,7 @@ from dataclasses import fields
 
 import numpy as np
 
+from .._validate import integer
 from .sarsa import SarsaConfig, SarsaResult, epsilon_greedy
 from .vecenv import UniformStreams
 
@@ -239,8 +240,7 @@ def evaluate_greedy(policies, n_episodes: int = 100, seed: int | None = None) ->
     first = policies[0]
     if any(p.env_id != first.env_id or p.weights.shape != first.weights.shape for p in policies):
         raise ValueError("evaluate_greedy: every policy must have the same env_id and weight shape")
-    if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
-        raise ValueError(f"n_episodes must be an integer >= 1, got {n_episodes!r}")
+    integer(n_episodes, "n_episodes", 1)
     spec, coder = ENVIRONMENTS[first.env_id], first.coder
     if spec.env_id.startswith("cartpole_course/"):
         from ..system.task import CartPoleTask

@@ -19,7 +19,6 @@ seed and stream, and resets an environment as soon as its episode ends.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import gymnasium
@@ -27,6 +26,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from .._validate import integer, positive_real
 from .actor_critic import MLPPolicy, ValueNetwork
 from .nets import stacked_linear
 from .evaluate import TEST_SEED, evaluate_policies
@@ -136,8 +136,7 @@ class MaskedAdam:
         self.params = list(params)
         if not self.params:
             raise ValueError("MaskedAdam needs parameters")
-        if not (isinstance(lr, (int, float)) and not isinstance(lr, bool) and math.isfinite(lr) and lr > 0):
-            raise ValueError(f"MaskedAdam: lr must be a finite number > 0, got {lr!r}")
+        positive_real(lr, "MaskedAdam: lr")
         if len(tuple(betas)) != 2 or not all(0.0 <= b < 1.0 for b in betas):
             raise ValueError(f"MaskedAdam: betas must be two numbers in [0, 1), got {betas!r}")
         if not (isinstance(eps, (int, float)) and eps > 0):
@@ -250,18 +249,10 @@ class GymEnvs:
 def check_pg_config(cfg, cls_name: str) -> None:
     """Check the fields that report 004's agents share (seed, episodes, gamma, learning_rate, hidden, env_id)."""
     for name in ("seed", "episodes", "eval_every", "eval_episodes"):
-        v = getattr(cfg, name)
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-            raise TypeError(f"{cls_name}.{name} must be an integer, got {v!r}")
         low = 1 if name in ("episodes", "eval_episodes") else 0
-        if v < low:
-            raise ValueError(f"{cls_name}.{name} must be >= {low}, got {v}")
-    g = cfg.gamma
-    if isinstance(g, bool) or not isinstance(g, (int, float)) or not (0.0 < g <= 1.0):
-        raise ValueError(f"{cls_name}.gamma must be in (0, 1], got {g!r}")
-    lr = cfg.learning_rate
-    if isinstance(lr, bool) or not isinstance(lr, (int, float)) or not (math.isfinite(lr) and lr > 0):
-        raise ValueError(f"{cls_name}.learning_rate must be a finite number > 0, got {lr!r}")
+        integer(getattr(cfg, name), f"{cls_name}.{name}", low, type_error=TypeError)
+    positive_real(cfg.gamma, f"{cls_name}.gamma", most=1)
+    positive_real(cfg.learning_rate, f"{cls_name}.learning_rate")
     sizes = tuple(cfg.hidden)
     if not sizes or any(isinstance(h, bool) or not isinstance(h, (int, np.integer)) or h < 1 for h in sizes):
         raise ValueError(f"{cls_name}.hidden must be a non-empty sequence of sizes >= 1, got {sizes!r}")

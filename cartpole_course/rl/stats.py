@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validate import integer
+
 __all__ = [
     "DiffCI",
     "bootstrap_diff_ci",
@@ -66,12 +68,6 @@ def _level(level) -> float:
     if not 0.0 < level < 1.0:
         raise ValueError(f"level must be in (0, 1), e.g. 0.95, got {level}")
     return level
-
-
-def _count(value, name: str, low: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
 
 
 # ------------------------------------------------------------- summaries
@@ -120,7 +116,7 @@ def moving_average(x, window: int) -> np.ndarray:
     ndarray, shape (..., T)
         Entry t is the mean of ``x[..., max(0, t - window + 1) : t + 1]``.
     """
-    window = _count(window, "window")
+    window = integer(window, "window", 1)
     a = np.asarray(x, dtype=np.float64)
     if a.ndim == 0 or a.shape[-1] == 0:
         raise ValueError(f"x must have at least one point along its last axis, got shape {a.shape}")
@@ -228,7 +224,7 @@ def bootstrap_diff_ci(a, b, n_boot: int = 10_000, level: float = 0.95, seed=0) -
     """
     a = _sample(a, "a", min_size=2)
     b = _sample(b, "b", min_size=2)
-    n_boot = _count(n_boot, "n_boot", low=100)
+    n_boot = integer(n_boot, "n_boot", 100)
     level = _level(level)
     low, high = _diff_bounds(a, b, n_boot, level, _rng(seed))
     return DiffCI(float(b.mean() - a.mean()), low, high, level, int(a.size), int(b.size))
@@ -280,7 +276,7 @@ def paired_bootstrap_diff_ci(a, b, n_boot: int = 10_000, level: float = 0.95, se
     b = _sample(b, "b", min_size=2)
     if a.size != b.size:
         raise ValueError(f"paired scores need one b for every a: a has {a.size} values, b has {b.size}")
-    n_boot = _count(n_boot, "n_boot", low=100)
+    n_boot = integer(n_boot, "n_boot", 100)
     level = _level(level)
     low, high = _paired_bounds(b - a, n_boot, level, _rng(seed))
     return DiffCI(float(np.mean(b - a)), low, high, level, int(a.size), int(b.size))
@@ -330,11 +326,11 @@ def separation_rate(a, b, sizes, n_experiments: int = 200, n_boot: int = 2000, l
     b = _sample(b, "b", min_size=2)
     if paired and a.size != b.size:
         raise ValueError(f"paired scores need one b for every a: a has {a.size} values, b has {b.size}")
-    sizes = [_count(n, "each size", low=2) for n in sizes]
+    sizes = [integer(n, "each size", 2) for n in sizes]
     if not sizes:
         raise ValueError("sizes must list at least one number of seeds")
-    n_experiments = _count(n_experiments, "n_experiments")
-    n_boot = _count(n_boot, "n_boot", low=100)
+    n_experiments = integer(n_experiments, "n_experiments", 1)
+    n_boot = integer(n_boot, "n_boot", 100)
     level = _level(level)
     rng = _rng(seed)
     higher, lower, width = [], [], []

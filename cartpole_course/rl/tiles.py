@@ -52,6 +52,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validate import integer
+
 __all__ = ["Collisions", "TileCoder", "asymmetric_offsets", "uniform_offsets"]
 
 OFFSETS = ("asymmetric", "uniform")
@@ -73,14 +75,6 @@ def asymmetric_offsets(n_tilings: int, d: int) -> np.ndarray:
 def uniform_offsets(n_tilings: int, d: int) -> np.ndarray:
     """Every dimension shifted alike: tiling t by t / n_tilings of a tile (the diagonal artefact of S&B Fig. 9.11)."""
     return np.repeat((np.arange(n_tilings) / n_tilings)[:, None], d, axis=1)
-
-
-def _positive_int(value, name) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name} must be an integer, got {value!r}")
-    if value < 1:
-        raise ValueError(f"{name} must be >= 1, got {value}")
-    return int(value)
 
 
 def _splitmix64(keys: np.ndarray) -> np.ndarray:
@@ -147,13 +141,14 @@ class TileCoder:
             raise ValueError(f"low must be < high in every dimension; dimensions {bad} have low >= high "
                              f"(low={low.tolist()}, high={high.tolist()})")
         d = low.size
-        self.n_tilings = _positive_int(n_tilings, "n_tilings")
+        self.n_tilings = integer(n_tilings, "n_tilings", 1, type_error=TypeError)
         tiles = np.asarray(tiles_per_dim)
         if tiles.ndim == 0:
             tiles = np.full(d, tiles)
         if tiles.shape != (d,):
             raise ValueError(f"tiles_per_dim must be an integer or have shape ({d},), got shape {tiles.shape}")
-        self.tiles_per_dim = np.array([_positive_int(v, "tiles_per_dim") for v in tiles.tolist()], dtype=np.int64)
+        self.tiles_per_dim = np.array([integer(v, "tiles_per_dim", 1, type_error=TypeError) for v in tiles.tolist()],
+                                      dtype=np.int64)
         if isinstance(offsets, str):
             if offsets not in OFFSETS:
                 raise ValueError(f"offsets must be one of {OFFSETS} or an array of shape (n_tilings, d), got {offsets!r}")
@@ -175,7 +170,7 @@ class TileCoder:
         self._strides = np.concatenate([np.cumprod(shape[::-1])[::-1][1:], [1]]).astype(np.int64)
         self._base = np.arange(self.n_tilings, dtype=np.int64) * self.tiles_per_tiling
         if hash_size is not None:
-            hash_size = _positive_int(hash_size, "hash_size")
+            hash_size = integer(hash_size, "hash_size", 1, type_error=TypeError)
         self.hash_size = hash_size
 
     @property

@@ -20,6 +20,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
+from .._validate import integer, positive_int
 from ..system.task import make_task
 from ..system.rewards import Reward, default_reward
 
@@ -62,8 +63,6 @@ class UniformStreams:
     """
 
     def __init__(self, generators, block: int = 256):
-        from .._validate import positive_int
-
         self.generators = list(generators)
         for i, g in enumerate(self.generators):
             if not isinstance(g, np.random.Generator):
@@ -99,11 +98,8 @@ class UniformStreams:
 
 
 def _check_num_envs(num_envs):
-    if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
-        raise TypeError(f"num_envs must be an integer, got {num_envs!r}")
-    if num_envs < 1:
-        raise ValueError(f"num_envs must be >= 1, got {num_envs}")
-    return int(num_envs)
+    """The number of environments: a TypeError for a non-integer, a ValueError below 1."""
+    return integer(num_envs, "num_envs", 1, type_error=TypeError)
 
 
 class CartPoleVecEnv(gymnasium.vector.VectorEnv):

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validate import check_params
+from .._validate import check_params, integer, positive_real
 from ..params import CartPoleParams
 
 __all__ = ["plot_states", "plot_forces", "animate_cartpole", "save_gif", "show_animation"]
@@ -58,14 +58,12 @@ def _labels(label, n: int, name="label") -> list:
     return label
 
 
-def _positive(value, name, integer=False):
-    kind = "an integer" if integer else "a number"
-    ok = (int, np.integer) if integer else (int, float, np.integer, np.floating)
-    if isinstance(value, bool) or not isinstance(value, ok):
-        raise TypeError(f"{name} must be {kind}, got {type(value).__name__}")
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return int(value) if integer else float(value)
+def _positive(value, name, whole=False):
+    """A number (``whole``: an integer) > 0: a TypeError for the wrong type, a ValueError unless finite and > 0."""
+    if whole:
+        value = integer(value, name, type_error=TypeError)
+        return int(positive_real(value, name, type_error=TypeError))
+    return positive_real(value, name, type_error=TypeError)
 
 
 # --------------------------------------------------------------- static plots
@@ -320,13 +318,13 @@ def animate_cartpole(
                 f"states of shape {s.shape}, got shape {f.shape}"
             )
         f = np.append(f, f[-1:]) if f.shape[0] < s.shape[0] and f.size else f
-    max_frames = _positive(max_frames, "max_frames", integer=True)
+    max_frames = _positive(max_frames, "max_frames", whole=True)
     if stride is None:
         stride = max(1, math.ceil(s.shape[0] / max_frames))
-    stride = _positive(stride, "stride", integer=True)
+    stride = _positive(stride, "stride", whole=True)
     frames = np.arange(0, s.shape[0], stride)
 
-    fig = _agg_figure(tuple(figsize), _positive(dpi, "dpi", integer=True))
+    fig = _agg_figure(tuple(figsize), _positive(dpi, "dpi", whole=True))
     ax = fig.add_subplot()
     if title is not None:
         ax.set_title(title, fontsize=9)

@@ -29,6 +29,8 @@ import math
 
 import numpy as np
 
+from .._validate import positive_real
+
 __all__ = [
     "REWARDS",
     "Reward",
@@ -291,8 +293,7 @@ class SlideReward(Reward):
             raise TypeError(f"checkpoints must be a sequence of positions (m), got {checkpoints!r}") from None
         if cps.ndim != 1 or cps.size < 2 or not np.all(np.isfinite(cps)):
             raise ValueError(f"checkpoints must be at least two finite positions (m), got {checkpoints!r}")
-        if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
-            raise ValueError(f"tolerance must be a finite number > 0 (m), got {tolerance!r}")
+        positive_real(tolerance, "tolerance", note="m")
         super().__init__("slide", slide_reward)
         self.checkpoints = cps
         self.tolerance = float(tolerance)

@@ -7,12 +7,11 @@ for 500 steps takes well under two seconds.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import as_force, as_state, check_params
+from .._validate import as_force, as_state, check_params, integer, positive_real
 from ..params import CartPoleParams
 from .physics import step_unchecked
 
@@ -47,24 +46,6 @@ class Rollout:
     forces: np.ndarray
     left_track: np.ndarray
     exit_step: np.ndarray
-
-
-def _check_steps(steps) -> int:
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)):
-        raise TypeError(f"steps must be an integer, got {type(steps).__name__}")
-    if steps < 0:
-        raise ValueError(f"steps must be >= 0, got {steps}")
-    return int(steps)
-
-
-def _check_force_limit(force_limit):
-    if force_limit is None:
-        return None
-    if isinstance(force_limit, bool) or not isinstance(force_limit, (int, float, np.integer, np.floating)):
-        raise TypeError(f"force_limit must be None or a number, got {type(force_limit).__name__}")
-    if not (math.isfinite(force_limit) and force_limit > 0):
-        raise ValueError(f"force_limit must be finite and > 0, got {force_limit!r}")
-    return float(force_limit)
 
 
 def _policy_force(policy, s, batch, active) -> np.ndarray:
@@ -150,8 +131,8 @@ def simulate(policy, state0, steps, params: CartPoleParams = _DEFAULT, force_lim
         raise TypeError(f"policy must be callable (states -> forces), got {type(policy).__name__}")
     check_params(params)
     s = as_state(state0, name="state0").copy()
-    steps = _check_steps(steps)
-    limit = _check_force_limit(force_limit)
+    steps = integer(steps, "steps", 0, type_error=TypeError)
+    limit = positive_real(force_limit, "force_limit", allow=(None,), type_error=TypeError)
     batch = s.shape[:-1]
     xt = params.x_threshold
 

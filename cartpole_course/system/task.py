@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 from gymnasium import spaces
 
-from .._validate import check_params
+from .._validate import check_params, integer, positive_real
 from ..params import CartPoleParams
 from .physics import step_unchecked
 from .rewards import as_reward, get_reward
@@ -37,13 +37,11 @@ OBSERVATIONS = ("state", "cos_sin")
 
 
 def _limit(value, name):
+    """None, or a limit > 0 as a float: a TypeError for a non-number, a ValueError for one <= 0 or NaN."""
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a number (math.inf: no limit) or None, got {value!r}")
-    if math.isnan(value) or value <= 0:
-        raise ValueError(f"{name} must be > 0 (math.inf: no limit), got {value!r}")
-    return float(value)
+    return positive_real(value, name, allow=(math.inf,), type_error=TypeError,
+                         note="math.inf: no limit, None: the params' threshold")
 
 
 def _bounds(value):
@@ -141,13 +139,9 @@ class CartPoleTask:
         tl = _limit(self.theta_limit, "theta_limit")
         set_(self, "x_limit", params.x_threshold if xl is None else xl)
         set_(self, "theta_limit", params.theta_threshold if tl is None else tl)
-        steps = self.max_episode_steps
-        if steps is not None:
-            if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)):
-                raise TypeError(f"max_episode_steps must be an integer or None, got {steps!r}")
-            if steps < 1:
-                raise ValueError(f"max_episode_steps must be >= 1 or None, got {steps}")
-            set_(self, "max_episode_steps", int(steps))
+        if self.max_episode_steps is not None:
+            set_(self, "max_episode_steps", integer(self.max_episode_steps, "max_episode_steps", 1,
+                                                    type_error=TypeError, note="None: never truncate"))
         set_(self, "reset_bounds", _bounds(self.reset_bounds))
         if self.observation not in OBSERVATIONS:
             raise ValueError(f"observation must be one of {OBSERVATIONS}, got {self.observation!r}")

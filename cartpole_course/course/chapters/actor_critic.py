@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..._validate import integer
 from ...rl.stats import bootstrap_diff_ci, mean_std
 from .claims import Claim
 
@@ -278,9 +279,8 @@ def action_concentration(policies, env_id: str, n_episodes: int = 5) -> dict:
     policies = list(policies)
     if not policies:
         raise ValueError("action_concentration: policies is empty")
-    if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
-        raise ValueError(f"action_concentration: n_episodes must be an integer >= 1, got {n_episodes!r}")
-    run = evaluate_policies(policies, int(n_episodes), TEST_SEED, env_id=env_id, record_states=True)
+    n_episodes = integer(n_episodes, "action_concentration: n_episodes", 1)
+    run = evaluate_policies(policies, n_episodes, TEST_SEED, env_id=env_id, record_states=True)
     max_prob, action = np.zeros(len(policies)), np.zeros(len(policies), dtype=np.int64)
     for i, policy in enumerate(policies):
         states = run.states[i].reshape(-1, run.states.shape[-1])
