@@ -52,10 +52,14 @@ def files(tmp_path):
     """One real file of each kind, and damaged ones made from them."""
     f = {"tree": _tree().save(tmp_path / "tree.npz")}
     torch.manual_seed(0)
-    save_policy(PolicyNetwork(4), tmp_path / "policy.pt")
-    f["policy"] = tmp_path / "policy.pt"
-    save_policies([PolicyNetwork(4), PolicyNetwork(4)], tmp_path / "policies.pt")
-    f["policies"] = tmp_path / "policies.pt"
+    save_policy(PolicyNetwork(4), tmp_path / "policy.npz")
+    f["policy"] = tmp_path / "policy.npz"
+    save_policies([PolicyNetwork(4), PolicyNetwork(4)], tmp_path / "policies.npz")
+    f["policies"] = tmp_path / "policies.npz"
+    net = PolicyNetwork(4)   # a student's file of format 1 (torch.save), which the loaders still read
+    f["old_policy"] = tmp_path / "old_policy.pt"
+    torch.save({"format": 1, "class": "PolicyNetwork", "spec": net.spec(), "state_dict": net.state_dict()},
+               f["old_policy"])
     save_sarsa_policies(tmp_path / "sarsa.npz", _sarsa_policies())
     f["sarsa"] = tmp_path / "sarsa.npz"
     f["text"] = tmp_path / "notes.txt"
@@ -75,7 +79,8 @@ def files(tmp_path):
 
 # ---------------------------------------------------------- what a file looks like
 @pytest.mark.parametrize("name, kind", [
-    ("tree", "a numpy .npz archive"), ("sarsa", "a numpy .npz archive"), ("policy", "a torch file"),
+    ("tree", "a numpy .npz archive"), ("sarsa", "a numpy .npz archive"), ("old_policy", "a torch file"),
+    ("policy", "a numpy .npz archive (arrays: header, policy/weights.0"),
     ("text", "text (starting 'episode,return')"), ("truncated_tree", "a truncated or damaged zip archive"),
     ("truncated_policies", "a truncated or damaged zip archive"), ("empty", "an empty file"),
     ("npy", "a numpy .npy array"),
@@ -98,7 +103,7 @@ def test_check_file_kind_of_no_file_is_file_not_found(files):
 @pytest.mark.parametrize("name, found", [
     ("truncated_tree", "a truncated or damaged zip archive"),
     ("text", "text"),
-    ("policy", r"a torch file \(torch\.save\)"),
+    ("old_policy", r"a torch file \(torch\.save\)"),
     ("empty", "an empty file"),
     ("npy", r"a numpy \.npy array"),
 ])
@@ -232,9 +237,10 @@ def test_energy_planner_refuses_bad_arguments(kwargs, error, match):
     ("truncated_policies", "a truncated or damaged zip archive"),
     ("tree", r"a numpy \.npz archive"),
     ("npy", r"a numpy \.npy array"),
+    ("empty", "an empty file"),
 ])
 def test_policy_loaders_refuse_a_damaged_or_foreign_file(files, loader, name, found):
-    with pytest.raises(ValueError, match=rf"policy file .*{files[name].name}: expected a torch state-dict file "
+    with pytest.raises(ValueError, match=rf"policy file .*{files[name].name}: expected a network file "
                                          rf"written by save_policy or save_policies.*but found {found}"):
         loader(files[name])
 
@@ -275,10 +281,132 @@ def test_policies_loader_refuses_an_entry_that_is_not_a_network(tmp_path):
         load_policies(tmp_path / "entry.pt")
 
 
+# -------------------------------------------- the .npz network files (format 2) and the old torch ones
+def test_policy_loader_still_reads_an_old_torch_file(files):
+    old = torch.load(files["old_policy"], weights_only=True)["state_dict"]
+    assert all(torch.equal(t, old[k]) for k, t in load_policy(files["old_policy"]).state_dict().items())
+
+
+def test_policies_are_saved_only_as_npz(tmp_path):
+    with pytest.raises(ValueError, match=r"cannot save networks to .*p\.pt: a network file is a numpy \.npz archive "
+                                         r"\(format 2\), so its name must end in \.npz, for example p\.npz"):
+        save_policy(PolicyNetwork(4), tmp_path / "p.pt")
+    with pytest.raises(ValueError, match=r"its name must end in \.npz"):
+        save_policies([PolicyNetwork(4)], tmp_path / "p")
+    assert not list(tmp_path.iterdir())
+
+
+def _header(path):
+    import json
+
+    with np.load(path, allow_pickle=False) as data:
+        return json.loads(data["header"].item())
+
+
+def test_policy_loaders_refuse_an_npz_without_a_header(files, tmp_path):
+    with np.load(files["policy"]) as data:
+        arrays = {k: data[k] for k in data.files if k != "header"}
+    np.savez(tmp_path / "headless.npz", **arrays)
+    for loader in (load_policy, load_policies):
+        with pytest.raises(ValueError, match=r"policy file .*headless\.npz: expected a network file .*but found a "
+                                             r"numpy \.npz archive \(arrays: policy/weights\.0.*"
+                                             r"with no 'header' entry"):
+            loader(tmp_path / "headless.npz")
+
+
+def test_policy_loaders_refuse_a_damaged_npz(files, tmp_path):
+    """A zip whose table of contents is intact (so it looks like an .npz) but whose weights are damaged."""
+    import struct
+    import zipfile
+
+    data = bytearray(files["policies"].read_bytes())
+    with zipfile.ZipFile(files["policies"]) as z:
+        info = z.getinfo("policies/0/weights.0.npy")
+    name_len, extra_len = struct.unpack("<HH", data[info.header_offset + 26: info.header_offset + 30])
+    start = info.header_offset + 30 + name_len + extra_len
+    for i in range(start + 5, start + 25):
+        data[i] ^= 0xFF
+    (tmp_path / "damaged.npz").write_bytes(bytes(data))
+    assert file_kind(tmp_path / "damaged.npz").startswith("a numpy .npz archive")
+    with pytest.raises(ValueError, match=r"policy file .*damaged\.npz: expected a network file .*but found a damaged "
+                                         r"numpy \.npz archive \((BadZipFile|error)"):
+        load_policies(tmp_path / "damaged.npz")
+
+
+@pytest.mark.parametrize("header, match", [
+    ("not json {", r"its 'header' is not JSON"),
+    (None, r"bad\.npz: expected a network file .*but found a numpy \.npz archive .*whose header holds a NoneType"),
+    ({"format": 1, "policy": {}}, r"bad\.npz: expected a network file .*whose header is of format 1, not 2"),
+    ({"format": 3, "policy": {}}, r"bad\.npz: expected a network file .*whose header is of format 3, not 2"),
+    ({"format": 2, "policy": {"class": "PolicyNetwork", "spec": {}}},
+     r"expected a saved network, a dict with 'class', 'spec' and 'params', but found \['class', 'spec'\]"),
+    ({"format": 2, "nets": []}, r"expected its header to hold 'policy' \(one network\) or 'groups'"),
+])
+def test_policy_loader_refuses_a_bad_header(files, tmp_path, header, match):
+    import json
+
+    bad = _resave(files["policy"], tmp_path / "bad.npz",
+                  header=np.array(header if isinstance(header, str) else json.dumps(header)))
+    with pytest.raises(ValueError, match=match):
+        load_policy(bad)
+
+
+def test_policy_loader_refuses_a_header_that_is_no_string(files, tmp_path):
+    bad = _resave(files["policy"], tmp_path / "bad.npz", header=np.zeros(3))
+    with pytest.raises(ValueError, match=r"bad\.npz: its 'header' must be a 0-d string array holding JSON, but found "
+                                         r"a float64 array of shape \(3,\)"):
+        load_policy(bad)
+
+
+def test_policy_loader_refuses_a_weight_of_the_wrong_shape(files, tmp_path):
+    bad = _resave(files["policy"], tmp_path / "shape.npz", **{"policy/weights.0": np.zeros((12, 5), np.float32)})
+    with pytest.raises(ValueError, match=r"shape\.npz: the saved weights do not fit a PolicyNetwork of spec "
+                                         r".*size mismatch for weights\.0"):
+        load_policy(bad)
+
+
+def test_policy_loader_refuses_a_weight_of_another_dtype(files, tmp_path):
+    bad = _resave(files["policy"], tmp_path / "dtype.npz", **{"policy/weights.0": np.zeros((12, 4))})
+    with pytest.raises(ValueError, match=r"dtype\.npz: the saved weight 'weights\.0' is torch\.float64, but a "
+                                         r"PolicyNetwork's is torch\.float32"):
+        load_policy(bad)
+
+
+def test_policy_loader_refuses_a_missing_or_an_unlisted_array(files, tmp_path):
+    with np.load(files["policy"]) as data:
+        arrays = {k: data[k] for k in data.files if k != "policy/biases.1"}
+    np.savez(tmp_path / "missing.npz", **arrays)
+    with pytest.raises(ValueError, match=r"missing\.npz: its header lists the weight 'biases\.1', but the archive "
+                                         r"has no array 'policy/biases\.1'"):
+        load_policy(tmp_path / "missing.npz")
+    extra = _resave(files["policies"], tmp_path / "extra.npz",
+                    **{"policies/2/weights.0": np.zeros((12, 4), np.float32)})
+    with pytest.raises(ValueError, match=r"extra\.npz: holds arrays that its header does not list: "
+                                         r"\['policies/2/weights\.0'\]"):
+        load_policies(extra)
+
+
+def test_policy_loader_never_unpickles_an_object_array(files, tmp_path):
+    bad = _resave(files["policy"], tmp_path / "pickled.npz", **{"policy/weights.0": np.array([{"a": 1}], dtype=object)})
+    with pytest.raises(ValueError, match=r"pickled\.npz: expected a network file .*but found a numpy \.npz archive "
+                                         r"holding pickled objects"):
+        load_policy(bad)
+
+
+def test_npz_policy_loaders_say_which_loader_or_group(files):
+    with pytest.raises(ValueError, match=r"policies\.npz holds several policies; use load_policies"):
+        load_policy(files["policies"])
+    with pytest.raises(ValueError, match=r"policy\.npz holds one policy; use load_policy"):
+        load_policies(files["policy"])
+    with pytest.raises(KeyError, match=r"has no group 'limit_500'; it has \['policies'\]"):
+        load_policies(files["policies"], "limit_500")
+    assert _header(files["policies"])["groups"]["policies"][1]["class"] == "PolicyNetwork"
+
+
 # ------------------------------------------------------------ load_sarsa_policies
 @pytest.mark.parametrize("name, found", [
     ("text", "text"),
-    ("policy", r"a torch file \(torch\.save\)"),
+    ("old_policy", r"a torch file \(torch\.save\)"),
     ("truncated_sarsa", "a truncated or damaged zip archive"),
     ("empty", "an empty file"),
     ("npy", r"a numpy \.npy array"),

@@ -32,7 +32,7 @@ def _fake_variance(root, obs_dim=4, seeds=2):
     out = root / "variance"
     out.mkdir(parents=True)
     nets = [PolicyNetwork(obs_dim, 2, generator=torch.Generator().manual_seed(s)) for s in range(seeds)]
-    save_policies(None, out / "policies.pt", limit_200=nets, limit_500=nets)
+    save_policies(None, out / "policies.npz", limit_200=nets, limit_500=nets)
     np.savez_compressed(out / "variance.npz", episode_lengths_500=np.full((seeds, 3), 20, dtype=np.int16))
     summary = {"study": "variance", "seeds": list(range(seeds)), "wall_seconds": 12.0,
                "budget": {"seeds": seeds, "episodes": 3}, "config": {"limits": [200, 500]}}
@@ -128,6 +128,7 @@ def test_sarsa_plays_the_stored_final_weights_of_its_study():
 
 
 def test_a_diverged_seed_is_left_out_and_named(tmp_path):
+    import json
     import shutil
 
     import torch
@@ -136,7 +137,10 @@ def test_a_diverged_seed_is_left_out_and_named(tmp_path):
 
     stored = load_results("ac_blog")
     key = stored.summary["config"]["configs"]["vanilla"]["key"]
-    saved = torch.load(stored.file("networks.pt"), weights_only=True)["groups"][f"{key}_policy"]
+    with np.load(stored.file("networks.npz"), allow_pickle=False) as data:   # numpy alone (cartpole_course.rl.io)
+        group = json.loads(data["header"].item())["groups"][f"{key}_policy"]
+        saved = [{"state_dict": {p: torch.from_numpy(data[f"{key}_policy/{i}/{p}"]) for p in e["params"]}}
+                 for i, e in enumerate(group)]
     finite = [all(bool(torch.isfinite(t).all()) for t in e["state_dict"].values()) for e in saved]
     diverged = [s for s, ok in zip(stored.summary["seeds"], finite) if not ok]
     assert diverged, "the stored vanilla run has no diverged seed any more: this test needs another case"
@@ -151,11 +155,11 @@ def test_a_diverged_seed_is_left_out_and_named(tmp_path):
 
     # a run of which every seed diverged has no row, and says why
     shutil.copytree(RESULTS / "ac_blog", tmp_path / "ac_blog")
-    data = torch.load(tmp_path / "ac_blog" / "networks.pt", weights_only=True)
-    for entry in data["groups"][f"{key}_policy"]:
-        for t in entry["state_dict"].values():
-            t.fill_(float("nan"))
-    torch.save(data, tmp_path / "ac_blog" / "networks.pt")
+    path = tmp_path / "ac_blog" / "networks.npz"
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays.update({k: np.full_like(a, np.nan) for k, a in arrays.items() if k.startswith(f"{key}_policy/")})
+    np.savez(path, **arrays)
     _, missing = build_contestants(names=["actor-critic (blog, vanilla)"], results=tmp_path)
     assert "non-finite weights" in missing[0].reason and "every seed" in missing[0].reason
 

@@ -46,9 +46,9 @@ def test_a_policy_with_the_wrong_observation_size_is_refused(tmp_path):
         ActionPolicy(net, CartPoleTask())
     with pytest.raises(ValueError, match="has 2 actions but its task has 3 forces"):
         ActionPolicy(PolicyNetwork(4, 2), CartPoleTask(forces=(-10, 0, 10)))
-    save_policies(None, tmp_path / "p.pt", limit_500=[net])
+    save_policies(None, tmp_path / "p.npz", limit_500=[net])
     with pytest.raises(ValueError, match="obs_dim = 5, but 4 was asked for"):
-        load_policies(tmp_path / "p.pt", "limit_500", obs_dim=4)
+        load_policies(tmp_path / "p.npz", "limit_500", obs_dim=4)
 
 
 def test_adaptors_check_their_inputs():

@@ -90,4 +90,4 @@ def test_slide_study_stores_what_the_chapter_reads_and_verifies(tmp_path, monkey
     k, e = int(a["slider"]), int(a["slider_episode"])
     assert a["slider_states"].shape[0] == a["test_lengths"][k, e] + 1
     assert {c.what.split(":")[0] for c in stored.verify()} and all(c.ok for c in stored.verify())
-    assert "policies.pt" in {p.name for p in tmp_path.iterdir()}
+    assert "policies.npz" in {p.name for p in tmp_path.iterdir()}

@@ -254,7 +254,7 @@ def test_bad_config_values(field, value, match):
 
 
 def test_saved_policy_into_the_wrong_observation_size(tmp_path):
-    path = tmp_path / "policy.pt"
+    path = tmp_path / "policy.npz"
     save_policy(MLPPolicy(5), path)
     assert load_policy(path, obs_dim=5, n_actions=3).spec() == MLPPolicy(5).spec()
     with pytest.raises(ValueError, match="the saved policy takes obs_dim = 5, but 4 was asked for"):

@@ -121,7 +121,7 @@ def test_early_stopping_keeps_the_best_weights():
 def test_slide_network_trains_and_saved_policy_checks_its_input(tmp_path):
     r = train(episodes=3, seed=0, reward="slide", extra_sigmoid_layer=True, max_episode_steps=50, progress=False)
     assert r.policy.obs_dim == 6 and len(r.policy.weights) == 3
-    path = tmp_path / "slide.pt"
+    path = tmp_path / "slide.npz"
     save_policy(r.policy, path)
     policy = load_policy(path)
     assert all(torch.equal(x, y) for x, y in zip(policy.parameters(), r.policy.parameters()))
@@ -182,9 +182,12 @@ def test_progress_bar_on_request_quiet_otherwise(capsys, monkeypatch):
 def test_command_line(capsys, tmp_path):
     from cartpole_course.rl.__main__ import main
 
-    assert main(["reinforce", "--episodes", "5", "--seed", "1", "--save", str(tmp_path / "p.pt")]) == 0
+    assert main(["reinforce", "--episodes", "5", "--seed", "1", "--save", str(tmp_path / "p.npz")]) == 0
     assert "5 episodes" in capsys.readouterr().out
-    assert load_policy(tmp_path / "p.pt").obs_dim == 4
+    assert load_policy(tmp_path / "p.npz").obs_dim == 4
+    with pytest.raises(SystemExit):   # a torch file name is refused before training, not after
+        main(["reinforce", "--episodes", "5", "--save", str(tmp_path / "p.pt")])
+    assert "give a name ending in .npz" in capsys.readouterr().err and not (tmp_path / "p.pt").exists()
 
 
 # ------------------------------------------------- the time-limit option (Pardo et al. 2018)

@@ -177,19 +177,15 @@ class SearchPolicy:
     """
 
     def __init__(self, params, gains, depth=4, force_limit=10.0, x_max=2.4):
-        from .._validate import as_matrix, check_params
+        from .._validate import as_matrix, check_params, integer, positive_real
         from ..control.search import reference_states
 
         refs = reference_states()
         check_params(params)
         gains = as_matrix(gains, (len(refs), 5), "gains")
-        if isinstance(depth, bool) or not isinstance(depth, (int, np.integer)) or depth < 1:
-            raise ValueError(f"depth must be an integer >= 1, got {depth!r}")
-        for name, v in (("force_limit", force_limit), ("x_max", x_max)):
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.number)) or not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        self.depth = integer(depth, "depth", 1)
+        self.force_limit, self.x_max = positive_real(force_limit, "force_limit"), positive_real(x_max, "x_max")
         self.params, self.gains, self.refs = params, gains, refs
-        self.depth, self.force_limit, self.x_max = int(depth), float(force_limit), float(x_max)
         self.decision_seconds = []
         self.reset(1)
 
@@ -292,7 +288,7 @@ def _reinforce(plant, results, greedy=False):
     limit = max(stored.summary["config"]["limits"])
     episodes = stored.summary["budget"]["episodes"]
     task = ReinforceConfig(episodes=episodes, max_episode_steps=limit, progress=False).task  # the study's task
-    policies = load_policies(stored.file("policies.pt"), f"limit_{limit}", obs_dim=task.obs_dim,
+    policies = load_policies(stored.file("policies.npz"), f"limit_{limit}", obs_dim=task.obs_dim,
                              n_actions=task.n_actions)
     stored_seeds = len(policies)
     policies = policies[:REINFORCE_MEMBERS]
@@ -338,7 +334,7 @@ def _actor_critic_blog(plant, results, run="stabilised"):
     stored = _stored("ac_blog", results)
     cfg = stored.summary["config"]["configs"][run]
     task = ac.blog_task(force=cfg["force"], cos_sin=cfg.get("cos_sin", True))
-    policies = load_policies(stored.file("networks.pt"), f"{cfg['key']}_policy", obs_dim=task.obs_dim,
+    policies = load_policies(stored.file("networks.npz"), f"{cfg['key']}_policy", obs_dim=task.obs_dim,
                              n_actions=task.n_actions)
     seeds = stored.summary["seeds"]
     # A seed whose training diverged has non-finite weights: its network gives no action to play. The row
@@ -373,7 +369,7 @@ def _pg_cartpole(plant, results, config, label):
     cfg = stored.summary["config"]["configs"][config]
     m = stored.summary["metrics"][config]
     task = CartPoleTask()
-    policies = load_policies(stored.file("networks.pt"), f"{cfg['key']}_policy", obs_dim=task.obs_dim,
+    policies = load_policies(stored.file("networks.npz"), f"{cfg['key']}_policy", obs_dim=task.obs_dim,
                              n_actions=task.n_actions)
     episodes = stored.summary["budget"]["episodes"]
     source = {"ac": "rl/one_step_ac.py", "rb": "rl/reinforce_baseline.py"}[cfg["agent"]]

@@ -133,7 +133,7 @@ def _run_configs(names, budget, out) -> dict:
         configs[name] = {**cfg.fixes(), "force": cfg.force, "reset_bounds": cfg.reset_bounds,
                          "advantage": cfg.advantage, "key": key}
     np.savez_compressed(out / "curves.npz", **arrays)
-    save_policies(None, out / "networks.pt", **networks)
+    save_policies(None, out / "networks.npz", **networks)
     return {"configs": configs, "metrics": metrics, "seeds": seeds}
 
 
@@ -166,8 +166,8 @@ def stored_runs(stored, name: str) -> dict:
     a = stored.arrays("curves")
     return {"curves": {f: a[f"{key}__{f}"].astype(np.float64) for f in EPOCH_FIELDS},
             "test": {f: a[f"{key}__test_{f}"] for f in TEST_FIELDS},
-            "policies": load_policies(stored.file("networks.pt"), f"{key}_policy"),
-            "values": load_policies(stored.file("networks.pt"), f"{key}_value")}
+            "policies": load_policies(stored.file("networks.npz"), f"{key}_policy"),
+            "values": load_policies(stored.file("networks.npz"), f"{key}_value")}
 
 
 def _verify(stored, epochs=2) -> list:

@@ -159,7 +159,7 @@ def _run(study_name, budget, out, n_jobs: int = 2) -> dict:
                          **{k: getattr(cfg, k) for k in ("learning_rate", "gamma") if hasattr(cfg, k)},
                          **{k: v for k, v in fields.items() if k != "env_id"}}
     np.savez_compressed(out / "pg.npz", **arrays)
-    save_policies(None, out / "networks.pt", **networks)
+    save_policies(None, out / "networks.npz", **networks)
     return {"config": {"configs": configs, "test_seed": TEST_SEED, "smooth": SMOOTH}, "seeds": seeds,
             "metrics": metrics}
 
@@ -169,7 +169,7 @@ def stored_pg(stored, name: str) -> dict:
     key = stored.summary["config"]["configs"][name]["key"]
     a = stored.arrays("pg")
     out = {k.split("__", 1)[1]: v for k, v in a.items() if k.startswith(f"{key}__")}
-    out["policies"] = load_policies(stored.file("networks.pt"), f"{key}_policy")
+    out["policies"] = load_policies(stored.file("networks.npz"), f"{key}_policy")
     return out
 
 

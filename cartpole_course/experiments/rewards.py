@@ -250,7 +250,7 @@ def _verify(name):
         a = stored.arrays(key)
         n = min(30, budget.episodes)
         again = train(_config(reward, kwargs, budget.replace(episodes=n), network), seed=0)
-        policy = load_policies(stored.file("policies.pt"), key)[0]
+        policy = load_policies(stored.file("policies.npz"), key)[0]
         test = evaluate_policies([policy], 3, TEST_SEED, reward=reward, reward_kwargs=kwargs,
                                  max_episode_steps=budget.test_steps).returns[0]
         return [Check.close(f"{name} {label}, seed 0, first {n} training returns", a["episode_returns"][0, :n],
@@ -284,7 +284,7 @@ def _store(name, study_runs, out) -> dict:
                           slider_rewards=runs.per_run("rewards")[k, e, :n])
         np.savez_compressed(out / f"{key}.npz", **arrays)
         groups[key] = runs.result.best_policies if runs.weights == "best" else runs.result.policies
-    save_policies(None, out / "policies.pt", **groups)
+    save_policies(None, out / "policies.npz", **groups)
     first = next(iter(study_runs.values()))
     return {"config": {"reinforce": first.result.config, "specs": SPECS[name], "test_seed": TEST_SEED},
             "seeds": first.result.seeds,

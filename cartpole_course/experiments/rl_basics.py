@@ -91,7 +91,7 @@ class VarianceStudy:
             arrays[f"test_greedy_{T}"] = self.test_returns[T]
             arrays[f"test_sampled_{T}"] = self.test_returns_sampled[T]
         np.savez_compressed(out / "variance.npz", **arrays)
-        save_policies(None, out / "policies.pt", **{f"limit_{T}": self.policies[T] for T in self.limits})
+        save_policies(None, out / "policies.npz", **{f"limit_{T}": self.policies[T] for T in self.limits})
 
     @classmethod
     def from_stored(cls, stored) -> "VarianceStudy":
@@ -102,7 +102,7 @@ class VarianceStudy:
                    {T: v.astype(np.float64) for T, v in pick("episode_lengths").items()},
                    a["eval_at"], pick("eval_returns"), pick("test_greedy"), pick("test_sampled"),
                    stored.summary["config"]["test_steps"],
-                   {T: load_policies(stored.file("policies.pt"), f"limit_{T}") for T in limits})
+                   {T: load_policies(stored.file("policies.npz"), f"limit_{T}") for T in limits})
 
 
 def variance_configs(episodes, limits=LIMITS, eval_every=100, eval_runs=5, test_steps=500, **config) -> list:
@@ -204,7 +204,7 @@ def _verify_variance(stored):
         checks.append(Check(f"seed 0, {T}-step training, first {n} episodes", a[f"episode_lengths_{T}"][0, :n],
                             again, why=PREFIX_WHY))
     T = cfg["limits"][-1]
-    policy = load_policies(stored.file("policies.pt"), f"limit_{T}")[0]
+    policy = load_policies(stored.file("policies.npz"), f"limit_{T}")[0]
     test = evaluate_policies([policy], 10, TEST_SEED, max_episode_steps=cfg["test_steps"], greedy=True).returns[0]
     checks.append(Check(f"stored policy of seed 0 ({T} steps), first 10 greedy test episodes",
                         a[f"test_greedy_{T}"][0, :10], test,

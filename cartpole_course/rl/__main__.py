@@ -3,7 +3,7 @@
 Every field of the algorithm's configuration dataclass with a plain type (int,
 float, str, bool) is an option, for example::
 
-    python -m cartpole_course.rl reinforce --seed 3 --episodes 300 --reward balance --save p.pt
+    python -m cartpole_course.rl reinforce --seed 3 --episodes 300 --reward balance --save p.npz
     python -m cartpole_course.rl --list
 
 An algorithm is listed in :data:`ALGORITHMS` as ``(module, config class, train
@@ -46,7 +46,9 @@ def _parser(config_cls, name) -> argparse.ArgumentParser:
             parser.add_argument(flag, type=kind, default=default)
         elif kind is bool:
             parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=default)
-    parser.add_argument("--save", help="save the trained policy to this file (cartpole_course.rl.io)")
+    parser.add_argument("--save", metavar="FILE.npz",
+                        help="save the trained policy to FILE.npz, a numpy .npz of its weights with a JSON "
+                             "header (cartpole_course.rl.io; read back with load_policy)")
     return parser
 
 
@@ -60,8 +62,11 @@ def main(argv=None) -> int:
         print(f"unknown algorithm {name!r}; known: {', '.join(sorted(ALGORITHMS))}", file=sys.stderr)
         return 2
     config_cls, train = _load(name)
-    args = vars(_parser(config_cls, name).parse_args(rest))
+    parser = _parser(config_cls, name)
+    args = vars(parser.parse_args(rest))
     save = args.pop("save")
+    if save and not save.endswith(".npz"):   # refused before training, not after
+        parser.error(f"--save {save}: a policy is saved as a numpy .npz archive; give a name ending in .npz")
     fields = {k: v for k, v in args.items() if v is not None}
     if "progress" in {f.name for f in dataclasses.fields(config_cls)}:
         fields.setdefault("progress", True if sys.stderr.isatty() else None)
