@@ -13,7 +13,7 @@ TINY = {name: Budget(2, 5, 40, 3, 60) for name in rx.SPECS}
 
 @pytest.fixture(scope="session")
 def tiny():
-    return rx.run_studies(list(rx.SPECS), TINY, n_jobs=1)
+    return rx.run_studies(list(rx.SPECS), TINY, seed_parts=1)
 
 
 def test_the_studies_are_registered():
@@ -53,14 +53,14 @@ def test_studies_have_their_runs_and_tests(tiny):
 
 
 def test_split_training_is_the_same_as_one_batch(tiny):
-    split = rx.run_studies(["biased"], TINY, n_jobs=2)["biased"]["biased"]
+    split = rx.run_studies(["biased"], TINY, seed_parts=2)["biased"]["biased"]
     whole = tiny["biased"]["biased"]
     assert np.array_equal(split.result.episode_returns, whole.result.episode_returns)
     assert np.array_equal(split.tests.lengths, whole.tests.lengths)
 
 
 def test_same_budget_same_numbers(tiny):
-    again = rx.run_studies(["oscillation"], TINY, n_jobs=1)["oscillation"]["oscillation_v2"]
+    again = rx.run_studies(["oscillation"], TINY, seed_parts=1)["oscillation"]["oscillation_v2"]
     first = tiny["oscillation"]["oscillation_v2"]
     assert np.array_equal(again.result.episode_returns, first.result.episode_returns)
     assert np.array_equal(again.tests.states, first.tests.states, equal_nan=True)

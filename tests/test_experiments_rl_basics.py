@@ -12,7 +12,7 @@ TINY = dict(n_seeds=3, limits=(20, 50), episodes=6, eval_every=3, eval_runs=2, t
 
 @pytest.fixture(scope="session")
 def tiny_study():
-    return rb.variance_study(**TINY, n_jobs=1)
+    return rb.variance_study(**TINY)
 
 
 def test_studies_are_registered_with_the_reports_sizes():
@@ -21,7 +21,7 @@ def test_studies_are_registered_with_the_reports_sizes():
         assert spec.chapter == "ch-rl" and spec.description and spec.verify is not None
     v = get_study("variance").full
     assert (v.seeds, v.episodes, v.test_episodes, v.test_steps) == (30, 1000, 100, 500)  # report 002: 30 runs
-    assert v["limits"] == [200, 500] and v["eval_runs"] == 5  # report 002 Table 1: five runs per agent
+    assert v.limits == (200, 500) and v.eval_runs == 5  # report 002 Table 1: five runs per agent
     assert get_study("baseline").full.test_episodes == 100_000
 
 
@@ -71,8 +71,11 @@ def test_variance_study_stores_and_loads_exactly(tiny_study, tmp_path):
 
 def test_train_configs_same_in_parallel():
     cfgs = [ReinforceConfig(episodes=3, max_episode_steps=30), ReinforceConfig(episodes=3, max_episode_steps=60)]
-    serial = rb.train_configs(cfgs, [0, 1], n_jobs=1)
-    parallel = rb.train_configs(cfgs, [0, 1], n_jobs=2)
+    from cartpole_course.experiments._tasks import running_on
+
+    serial = rb.train_configs(cfgs, [0, 1])
+    with running_on(2):  # one task per configuration, on two processes
+        parallel = rb.train_configs(cfgs, [0, 1])
     for a, b in zip(serial, parallel):
         np.testing.assert_array_equal(a.episode_returns, b.episode_returns)
 
@@ -105,7 +108,7 @@ def test_learning_rate_study_at_a_toy_size(tmp_path, monkeypatch):
     from cartpole_course.experiments import _study
 
     spec = get_study("learning_rate")
-    toy = Budget(2, 8, test_episodes=3, test_steps=60, extra={"learning_rates": [0.01, 0.05]})
+    toy = spec.book.replace(seeds=2, episodes=8, test_episodes=3, test_steps=60, learning_rates=[0.01, 0.05])
     monkeypatch.setitem(_study._REGISTRY, "learning_rate", dataclasses.replace(spec, book=toy))
     summary = run_study("learning_rate", "book", tmp_path)
     assert set(summary["metrics"]["scores"]) == {"0.01", "0.05"}

@@ -10,20 +10,46 @@ from cartpole_course.experiments import Budget, Check, StoredStudy, get_study, j
 from cartpole_course.experiments import _study
 
 
-def test_budget_fields_extras_and_errors():
-    b = Budget(3, 100, 500, test_episodes=10, extra={"limits": [200, 500]})
-    assert b["seeds"] == 3 and b["limits"] == [200, 500] and b.test_steps is None
-    assert b.replace(episodes=7, alphas=[0.1]).as_dict() == {"seeds": 3, "episodes": 7, "max_episode_steps": 500,
-                                                             "test_episodes": 10, "limits": [200, 500],
-                                                             "alphas": [0.1]}
-    assert "3 runs × 100 episodes of at most 500 steps, tested on 10 episodes per run" in b.describe()
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _ToyBudget(Budget):
+    limits: tuple = _study.size("ints")
+    rate: float = _study.size("number", least=0)
+    build: dict = _study.size("options", default=None)
+
+
+def test_budget_fields_typed_sizes_and_errors():
+    b = _ToyBudget(3, 100, 500, test_episodes=10, limits=[200, 500], rate=0.5)
+    assert b["seeds"] == 3 and b.limits == (200, 500) and b["limits"] == (200, 500) and b.test_steps is None
+    assert _ToyBudget.study_fields() == ("limits", "rate", "build")
+    assert b.replace(episodes=7, rate=1).as_dict() == {"seeds": 3, "episodes": 7, "max_episode_steps": 500,
+                                                       "test_episodes": 10, "limits": [200, 500], "rate": 1.0}
+    assert _ToyBudget.from_dict(b.as_dict()) == b  # what summary.json records reads back as the same budget
+    assert "3 runs × 100 episodes of at most 500 steps, tested on 10 episodes per run; limits [200, 500]" in b.describe()
     with pytest.raises(KeyError, match="no size 'gamma'"):
         b["gamma"]
+    with pytest.raises(TypeError, match="has no size 'alphas'"):
+        b.replace(alphas=[0.1])  # typed: a size the study does not declare is refused, not stored
+    with pytest.raises(ValueError, match="has no size 'alphas'"):
+        _ToyBudget.from_dict({**b.as_dict(), "alphas": [0.1]})
+    with pytest.raises(TypeError):
+        _ToyBudget(3, rate=0.5)  # a declared size without a default must be given
     for bad in ({"seeds": 0}, {"seeds": 2, "episodes": 1.5}, {"seeds": True}):
         with pytest.raises(ValueError, match="must be an integer >= 1"):
             Budget(**bad)
-    with pytest.raises(TypeError, match="extra must be a mapping"):
-        Budget(1, extra=[1])
+    for bad, message in (({"limits": [200, 0]}, r"limits\[1\] must be an integer >= 1"),
+                         ({"limits": 5}, "limits must be a sequence"), ({"rate": -1}, "rate must be a number >= 0"),
+                         ({"build": [1]}, "build must be a mapping")):
+        with pytest.raises(ValueError, match=message):
+            _ToyBudget(**{"seeds": 1, "limits": [1], "rate": 0.1, **bad})
+    with pytest.raises(ValueError, match="size kind must be one of"):
+        _study.size("matrix")
+
+
+def test_every_stored_budget_reads_back_as_its_studys_type():
+    for name, spec in studies().items():
+        assert type(spec.book) is type(spec.full), name
+        stored = _study.load_results(name)
+        assert stored.budget == spec.full, name  # the stored summary's sizes are the full budget's, typed
 
 
 def test_every_study_is_registered_once_with_two_budgets_and_a_check():

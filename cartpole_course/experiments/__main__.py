@@ -1,4 +1,7 @@
-"""``python -m cartpole_course.experiments [--list] [NAME [--full] [--out DIR] | NAME --seal]``."""
+"""``python -m cartpole_course.experiments [--list] [NAME | --all] [--full] [--jobs N | --scheduler ADDR] [--out DIR]``.
+
+Also ``NAME --seal`` and ``NAME --migrate-networks`` for a stored study (see their help).
+"""
 
 from __future__ import annotations
 
@@ -21,10 +24,27 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=pathlib.Path, default=None,
                         help="where to write (default: results/NAME with --full, else _build/experiments/NAME)")
     parser.add_argument("--list", action="store_true", help="list the studies and their budgets, and exit")
+    parser.add_argument("--all", action="store_true",
+                        help="run every study (the ones that read other stored studies last); with --out, "
+                             "into DIR/NAME")
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="run the study's independent tasks on N local processes (-1: one per core); "
+                             "the results do not depend on it (default 1)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDR",
+                        help="run the tasks on the Dask cluster whose scheduler is at ADDR "
+                             "(tcp://HOST:8786; start it with `dask scheduler` and `dask worker ADDR`)")
     parser.add_argument("--seal", action="store_true",
                         help="add the SHA-256 digests to results/NAME/summary.json of a study stored before "
                              "--full wrote them (only for files that --full wrote and nobody edited)")
+    parser.add_argument("--migrate-networks", action="store_true",
+                        help="rewrite the torch networks (.pt) of results/NAME as .npz (bit-exact) and seal it again")
     args = parser.parse_args(argv)
+    if args.all and args.name is not None:
+        parser.error("give a study's name or --all, not both")
+    if args.jobs == 0 or args.jobs < -1:
+        parser.error(f"--jobs must be >= 1, or -1 for one per core (got {args.jobs})")
+    if args.scheduler is not None and "://" not in args.scheduler:
+        parser.error(f"--scheduler must be an address such as tcp://HOST:8786, got {args.scheduler!r}")
     if args.name is not None and not args.list:
         try:  # the name first: an unknown one is refused before the studies (and torch) are imported
             check_study_name(args.name)
@@ -32,7 +52,7 @@ def main(argv=None) -> int:
             parser.error(str(exc))
     from ._study import get_study, run_study, seal_stored, studies
 
-    if args.list or args.name is None:
+    if args.list or (args.name is None and not args.all):
         for name, spec in studies().items():
             print(f"{name:22s} {spec.description}  [{spec.chapter}]")
             print(f"{'':22s}   book: {spec.book.describe()}")
@@ -42,15 +62,44 @@ def main(argv=None) -> int:
         summary = seal_stored(args.name, args.out)
         print(f"{args.name}: sealed {len(summary['integrity']['files'])} files")
         return 0
+    if args.migrate_networks:
+        from ._migrate import migrate_networks
+
+        if args.name is None:
+            parser.error("--migrate-networks needs a study's NAME")
+        try:
+            summary = migrate_networks(args.name, args.out)
+        except ValueError as exc:
+            parser.error(str(exc))
+        moved = summary["integrity"]["migrated"]["files"]
+        print(f"{args.name}: migrated " + ", ".join(f"{k} -> {v}" for k, v in moved.items()) + " (bit-exact)")
+        return 0
     size = "full" if args.full else "book"
-    command = "python -m cartpole_course.experiments " + " ".join(argv)
-    print(f"{args.name}: {get_study(args.name).budget(size).describe()}", flush=True)
-    summary = run_study(args.name, size, args.out, command=command)
-    print(json.dumps(summary["metrics"], indent=1, default=str)[:4000])
-    print(f"{args.name}: {summary['wall_seconds']:.0f} s; results in "
-          f"{args.out or ('results/' + args.name if args.full else '_build/experiments/' + args.name)}")
+    if args.all:
+        from ._study import run_order
+
+        for name in run_order():
+            out = args.out / name if args.out is not None else None
+            _run_one(name, size, out, args, [name, *(a for a in argv if a != "--all")])
+        return 0
+    _run_one(args.name, size, args.out, args, argv)
     return 0
 
+
+def _run_one(name, size, out, args, argv) -> dict:
+    from ._study import get_study, run_study
+
+    command = "python -m cartpole_course.experiments " + " ".join(argv)
+    from ._tasks import Place
+
+    where = Place(args.jobs, args.scheduler).describe()
+    print(f"{name}: {get_study(name).budget(size).describe()}; tasks on {where}", flush=True)
+    summary = run_study(name, size, out, command=command, jobs=args.jobs, scheduler=args.scheduler)
+    print(json.dumps(summary["metrics"], indent=1, default=str)[:4000])
+    split = ", ".join(f"{k}: {v['tasks']}" for k, v in summary.get("tasks", {}).items())
+    print(f"{name}: {summary['wall_seconds']:.0f} s" + (f" (tasks {split})" if split else "") + "; results in "
+          f"{out or ('results/' + name if size == 'full' else '_build/experiments/' + name)}")
+    return summary
 
 if __name__ == "__main__":
     sys.exit(main())

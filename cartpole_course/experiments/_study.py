@@ -1,11 +1,17 @@
 """The study layer: a spec for every study, one :class:`Budget` type, and ``results/`` with provenance.
 
 A study is a function ``run(budget, out) -> dict`` registered with
-:func:`study`, with two budgets: ``book`` (what a chapter may run live) and
-``full`` (the reports' size). :func:`run_study` runs it, times it, and writes
+:func:`study`, with two budgets of one type: ``book`` (what a chapter may run
+live) and ``full`` (the reports' size). A study that needs sizes beyond the
+common ones declares them in a :class:`Budget` subclass (typed, checked, no
+free-form dict). Its work is a list of independent tasks
+(:mod:`cartpole_course.experiments._tasks`) that run here, on N processes or
+on a Dask cluster, with the same results. :func:`run_study` runs it, times it,
+and writes
 
-* the study's own files (small arrays as ``.npz``, policies as ``.pt`` state
-  dicts) into ``out``;
+* the study's own files (small arrays and trained networks, all numpy
+  ``.npz`` read without pickle; networks in the format of
+  :mod:`cartpole_course.rl.io`) into ``out``;
 * ``summary.json``: the study's name, the command that made it, the package
   commit, the date, the machine (cores, Python, numpy, torch, the CPU and its
   vector extensions, the BLAS and its core type, torch's CPU capability), the
@@ -46,21 +52,71 @@ import numpy as np
 from .._results import RESULTS, UnknownStudy, check_study_name, file_digests, results_root, summary_digest
 from .._results import StoredStudy as _StoredStudy
 
-__all__ = ["PREFIX_WHY", "RESULTS", "Budget", "Check", "StaleResults", "StoredStudy", "Study", "UnknownStudy", "get_study",
-           "jsonable", "load_results", "run_study", "seal_stored", "studies", "study"]
+__all__ = ["PREFIX_WHY", "RESULTS", "Budget", "Check", "StaleResults", "StoredStudy", "Study", "UnknownStudy",
+           "get_study", "jsonable", "size", "load_results", "run_order", "run_study", "seal_stored", "studies", "study"]
 
 #: The repository's results folder (next to the package).
 ROOT = Path(__file__).resolve().parents[2]
 
 
 # --------------------------------------------------------------- the budget
+#: The kinds of size a study's budget may declare (see :func:`size`).
+SIZE_KINDS = ("int", "ints", "number", "numbers", "flag", "rows", "options")
+
+
+def size(kind: str = "int", *, least: float = 1, default=dataclasses.MISSING):
+    """A field of a study's :class:`Budget` subclass, with its kind and its least value.
+
+    ``int``: an integer >= ``least``; ``ints``: a sequence of them (stored as a
+    tuple); ``number``/``numbers``: real numbers >= ``least``; ``flag``: a bool;
+    ``rows``: a sequence of sequences of numbers (a table, as tuples);
+    ``options``: a mapping of keyword arguments (for example a builder's).
+    """
+    if kind not in SIZE_KINDS:
+        raise ValueError(f"size kind must be one of {SIZE_KINDS}, got {kind!r}")
+    return field(default=default, metadata={"kind": kind, "least": least})
+
+
+def _checked(name: str, kind: str, least, v):
+    """``v`` as the kind of size it must be, or a ValueError that says what was wrong."""
+    def number(x, what, integer):
+        ok = (isinstance(x, (int, np.integer)) if integer else isinstance(x, (int, float, np.integer, np.floating)))
+        if isinstance(x, (bool, np.bool_)) or not ok or not x >= least:
+            raise ValueError(f"Budget.{what} must be {'an integer' if integer else 'a number'} >= {least:g}, "
+                             f"got {x!r}")
+        return int(x) if integer else float(x)
+
+    if kind in ("int", "number"):
+        return number(v, name, kind == "int")
+    if kind in ("ints", "numbers", "rows"):
+        if isinstance(v, (str, bytes, Mapping)) or not hasattr(v, "__iter__"):
+            raise ValueError(f"Budget.{name} must be a sequence, got {v!r}")
+        if kind == "rows":
+            return tuple(tuple(number(x, f"{name}[{i}]", isinstance(x, (int, np.integer))) for x in row)
+                         for i, row in enumerate(v))
+        return tuple(number(x, f"{name}[{i}]", kind == "ints") for i, x in enumerate(v))
+    if kind == "flag":
+        if not isinstance(v, (bool, np.bool_)):
+            raise ValueError(f"Budget.{name} must be True or False, got {v!r}")
+        return bool(v)
+    if not isinstance(v, Mapping):  # options
+        raise ValueError(f"Budget.{name} must be a mapping of keyword arguments, got {v!r}")
+    return dict(v)
+
+
 @dataclass(frozen=True)
 class Budget:
-    """How big one run of a study is: the same type for every study.
+    """How big one run of a study is.
 
-    The common sizes have fields of their own; whatever else a study needs goes
-    in ``extra`` (for example ``{"alphas": [0.1, 0.2, 0.5]}``). Unused fields
-    stay None.
+    The sizes every study shares are fields here; a study that needs more
+    declares them in a subclass with :func:`size`, typed and checked, for
+    example::
+
+        @dataclass(frozen=True, kw_only=True)
+        class SarsaSolveBudget(Budget):
+            every: int = size()  # test the greedy policy every this many episodes
+
+    Unused fields stay None. ``budget["every"]`` is ``budget.every``.
     """
 
     seeds: int
@@ -73,42 +129,51 @@ class Budget:
     """Test episodes per trained policy."""
     test_steps: int | None = None
     """Step limit of the test episodes."""
-    extra: Mapping = field(default_factory=dict)
-    """Study-specific sizes."""
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if f.name == "extra":
-                if not isinstance(v, Mapping):
-                    raise TypeError(f"Budget.extra must be a mapping, got {type(v).__name__}")
-                object.__setattr__(self, "extra", dict(v))
+            if v is None and f.default is None:  # an optional size, unused
                 continue
-            if v is None and f.name != "seeds":
-                continue
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"Budget.{f.name} must be an integer >= 1, got {v!r}")
+            object.__setattr__(self, f.name, _checked(f.name, f.metadata.get("kind", "int"),
+                                                      f.metadata.get("least", 1), v))
+
+    @classmethod
+    def study_fields(cls) -> tuple:
+        """The names of the sizes this study's subclass adds to the common ones."""
+        return tuple(f.name for f in dataclasses.fields(cls) if "kind" in f.metadata)
 
     def __getitem__(self, key):
-        """A size by name: a field, or an entry of ``extra``."""
-        if key in self.extra:
-            return self.extra[key]
-        if key in {f.name for f in dataclasses.fields(self)} and key != "extra":
+        """A size by name (``budget["every"]`` is ``budget.every``)."""
+        if key in {f.name for f in dataclasses.fields(self)}:
             return getattr(self, key)
-        raise KeyError(f"this budget has no size {key!r}; it has {sorted(self.as_dict())}")
+        raise KeyError(f"this {type(self).__name__} has no size {key!r}; it has {sorted(self.as_dict())}")
 
     def replace(self, **changes) -> "Budget":
-        """A copy with some sizes changed (an unknown name goes to ``extra``)."""
-        names = {f.name for f in dataclasses.fields(self)}
-        extra = dict(self.extra)
-        extra.update({k: v for k, v in changes.items() if k not in names})
-        return dataclasses.replace(self, extra=extra, **{k: v for k, v in changes.items() if k in names})
+        """A copy with some sizes changed (of the same budget type)."""
+        unknown = sorted(set(changes) - {f.name for f in dataclasses.fields(self)})
+        if unknown:
+            raise TypeError(f"a {type(self).__name__} has no size {', '.join(map(repr, unknown))}; "
+                            f"its sizes: {', '.join(f.name for f in dataclasses.fields(self))}")
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "Budget":
+        """The budget a ``summary.json`` recorded (:meth:`as_dict`), of this type; unknown sizes are refused."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"a {cls.__name__} has no size {', '.join(map(repr, unknown))} "
+                             f"(the stored budget has {sorted(d)})")
+        return cls(**dict(d))
 
     def as_dict(self) -> dict:
-        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "extra"}
-        out = {k: v for k, v in out.items() if v is not None}
-        out.update(self.extra)
-        return out
+        """The sizes by name, as plain JSON values (tuples as lists), without the unused ones."""
+        def plain(v):
+            return [plain(x) for x in v] if isinstance(v, tuple) else v
+
+        return {f.name: plain(getattr(self, f.name)) for f in dataclasses.fields(self)
+                if getattr(self, f.name) is not None}
 
     def describe(self) -> str:
         """The budget in words, for a chapter."""
@@ -123,8 +188,9 @@ class Budget:
             if self.test_steps:
                 text += f" of {self.test_steps} steps"
             text += " per run"
-        if self.extra:
-            text += "; " + ", ".join(f"{k} {v}" for k, v in self.extra.items())
+        extra = {k: v for k, v in self.as_dict().items() if k in self.study_fields()}
+        if extra:
+            text += "; " + ", ".join(f"{k} {v}" for k, v in extra.items())
         return text
 
 
@@ -255,6 +321,8 @@ class Study:
     description: str
     verify: Callable | None = None
     """``verify(stored: StoredStudy) -> list of Check``: recompute part of the stored results."""
+    reads: tuple = ()
+    """The stored studies it reads (``--all`` runs them first)."""
 
     def budget(self, size: str) -> Budget:
         if size not in ("book", "full"):
@@ -265,16 +333,23 @@ class Study:
 _REGISTRY: dict = {}
 
 
-def study(name: str, *, book: Budget, full: Budget, chapter: str, verify: Callable | None = None):
+def study(name: str, *, book: Budget, full: Budget, chapter: str, verify: Callable | None = None,
+          reads: tuple = ()):
     """Decorator: register ``run(budget, out) -> dict`` as the study ``name``.
 
     The function's docstring's first line is the study's description.
+    ``book`` and ``full`` are budgets of the same type. ``reads`` names the
+    stored studies it loads (``--all`` runs those first).
     """
+    if type(book) is not type(full):
+        raise TypeError(f"study {name!r}: book and full budgets must be of one type, got "
+                        f"{type(book).__name__} and {type(full).__name__}")
+
     def register(fn):
         if name in _REGISTRY and _REGISTRY[name].run.__qualname__ != fn.__qualname__:
             raise RuntimeError(f"study {name!r} is defined twice")
         doc = (fn.__doc__ or "").strip().splitlines()
-        _REGISTRY[name] = Study(name, fn, book, full, chapter, doc[0] if doc else "", verify)
+        _REGISTRY[name] = Study(name, fn, book, full, chapter, doc[0] if doc else "", verify, tuple(reads))
         return fn
 
     return register
@@ -291,6 +366,27 @@ def studies() -> dict:
         if not info.name.startswith("_"):
             importlib.import_module(f"cartpole_course.experiments.{info.name}")
     return dict(sorted(_REGISTRY.items()))
+
+
+def run_order(names=None) -> list:
+    """Study names in an order that runs every study after the stored studies it reads."""
+    known = studies()
+    todo = sorted(known if names is None else names)
+    done, order = set(), []
+
+    def visit(name, path=()):
+        if name in done:
+            return
+        if name in path:
+            raise RuntimeError(f"studies read each other in a circle: {' -> '.join((*path, name))}")
+        for dep in sorted(known[name].reads):
+            visit(dep, (*path, name))
+        done.add(name)
+        order.append(name)
+
+    for name in todo:
+        visit(name)
+    return order
 
 
 def get_study(name: str) -> Study:
@@ -407,13 +503,23 @@ def seal(summary: dict, folder) -> dict:
     return summary
 
 
-def run_study(name: str, size: str = "book", out=None, *, command: str | None = None) -> dict:
+def run_study(name: str, size: str = "book", out=None, *, command: str | None = None, jobs: int = 1,
+              scheduler: str | None = None) -> dict:
     """Run a study at ``size`` ("book" or "full") and write its files and ``summary.json`` into ``out``.
 
     ``out`` defaults to ``results/NAME`` for the full size and
     ``_build/experiments/NAME`` for the book's. The folder is emptied first, so
     nothing stale survives next to the new files.
+
+    The study's independent tasks run on ``jobs`` processes, or on the Dask
+    cluster whose scheduler is at ``scheduler`` (``tcp://HOST:8786``); see
+    :mod:`cartpole_course.experiments._tasks`. The results do not depend on
+    where they ran. The summary records the split (``tasks``: per set, the
+    count and each task's seconds) and the place.
     """
+    from ._tasks import Place, running_on
+
+    place = Place(jobs, scheduler)
     spec = get_study(name)
     budget = spec.budget(size)
     if out is None:
@@ -425,7 +531,8 @@ def run_study(name: str, size: str = "book", out=None, *, command: str | None = 
     start_date = _dt.datetime.now(_dt.timezone.utc)
     package = package_commit()  # the code that runs is the code at the start (a later commit does not change it)
     start = time.perf_counter()
-    returned = spec.run(budget, out)
+    with running_on(place.jobs, place.scheduler) as tasks:
+        returned = spec.run(budget, out)
     seconds = time.perf_counter() - start
     if not isinstance(returned, Mapping) or "metrics" not in returned:
         raise TypeError(f"study {name!r}: run() must return a dict with 'metrics' (and 'config', 'seeds')")
@@ -437,6 +544,8 @@ def run_study(name: str, size: str = "book", out=None, *, command: str | None = 
         "date": start_date.isoformat(timespec="seconds"),
         "machine": machine(),
         "wall_seconds": round(seconds, 1),
+        "ran_on": place.describe(),
+        "tasks": tasks,
         "budget": budget.as_dict(),
         "chapter": spec.chapter,
         **{k: v for k, v in returned.items()},
@@ -474,10 +583,8 @@ class StoredStudy(_StoredStudy):
 
     @property
     def budget(self) -> Budget:
-        d = dict(self.summary["budget"])
-        names = {f.name for f in dataclasses.fields(Budget)} - {"extra"}
-        return Budget(**{k: v for k, v in d.items() if k in names},
-                      extra={k: v for k, v in d.items() if k not in names})
+        """The budget it was run at, of its study's budget type."""
+        return type(get_study(self.name).full).from_dict(self.summary["budget"])
 
     def verify(self) -> list:
         """Recompute part of these results (the study's ``verify``) and compare; digests first.

@@ -31,14 +31,26 @@ trains seed 0's first epochs again and compares.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..rl import TEST_SEED, evaluate_policies, load_policies, save_policies
 from ..rl.actor_critic import EPOCH_FIELDS, FIXES, ActorCriticConfig, train
 from ..rl.actor_critic_batched import train_configs
-from ._study import Budget, Check, study
+from ._study import Budget, Check, size, study
+from ._tasks import run_tasks, task
 
 __all__ = ["ABLATION", "BLOG_CONFIGS", "SENSITIVITY", "TEST_FIELDS", "config_for", "stored_runs", "test_policies"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ActorCriticBudget(Budget):
+    """An actor-critic study's size: the common sizes, and the rollouts of each epoch."""
+
+    rollouts: int = size()
+    """Rollouts (episodes) per training epoch."""
+
 
 #: The configurations of ``ac_blog``.
 BLOG_CONFIGS = {
@@ -67,11 +79,11 @@ TEST_FIELDS = ("returns", "lengths", "survived", "balanced", "upright_fraction",
 _UPRIGHT = np.cos(np.deg2rad(12.0))
 
 
-def config_for(name: str, budget: Budget) -> ActorCriticConfig:
+def config_for(name: str, budget: ActorCriticBudget) -> ActorCriticConfig:
     """Configuration ``name`` at the budget's size (epochs, rollouts, depth)."""
     from dataclasses import replace
 
-    return replace(ALL_CONFIGS[name], epochs=budget.episodes, rollouts=budget["rollouts"],
+    return replace(ALL_CONFIGS[name], epochs=budget.episodes, rollouts=budget.rollouts,
                    depth=budget.max_episode_steps, progress=False)
 
 
@@ -97,22 +109,19 @@ def test_policies(policies, config: ActorCriticConfig, n_episodes: int, depth: i
             "balanced": survived & ~fell, "upright_fraction": upright, "mean_abs_x": mean_abs_x}
 
 
-def _train_grouped(names, budget, seeds, n_jobs: int = 2) -> dict:
-    """Train every configuration; those that share a task are trained together (one batch).
+def _train_grouped(names, budget, seeds) -> dict:
+    """Train every configuration; those that share a task are trained together (one batch, one task).
 
-    The batches run side by side on ``n_jobs`` processes, the largest first.
-    Each run is seeded on its own, so the results do not depend on ``n_jobs``.
+    The batches are independent tasks (:func:`run_tasks`), the largest first;
+    each run is seeded on its own.
     """
-    import joblib
-
     groups = {}
     for name in names:
         cfg = config_for(name, budget)
         groups.setdefault(repr(cfg.task), []).append((name, cfg))
     batches = sorted(groups.values(), key=len, reverse=True)
-    n_jobs = max(1, min(n_jobs, len(batches)))
-    trained = joblib.Parallel(n_jobs=n_jobs)(
-        joblib.delayed(train_configs)([c for _, c in members], seeds) for members in batches)
+    trained = run_tasks([task(train_configs, [c for _, c in members], seeds) for members in batches],
+                        "batches of configurations sharing a task")
     return {name: res for members, results in zip(batches, trained) for (name, _), res in zip(members, results)}
 
 
@@ -207,44 +216,47 @@ def _verify(stored, epochs=2) -> list:
 #: The size of ac_sensitivity: 60 epochs x 16 rollouts to depth 300,
 #: about 1/180 of the blog's steps. They were sized when the trainer was thought to need ~2.5 CPU hours
 #: per configuration at the blog's size; batched, a configuration of 5 seeds takes about 29 minutes (_BLOG_SIZE).
-_STORED = Budget(seeds=5, episodes=60, max_episode_steps=300, test_episodes=20, test_steps=300,
-                 extra=dict(rollouts=16))
+_STORED = ActorCriticBudget(seeds=5, episodes=60, max_episode_steps=300, test_episodes=20, test_steps=300,
+                            rollouts=16)
 
 
 #: ac_blog and ac_ablation at the blog's size. ac_blog, stored at 6f84493: the two batches (vanilla +
 #: vanilla with Adam; stabilised) trained side by side in 1910 s and 1728 s, about 311 M environment
 #: steps each (a batch of two configurations made 1.8 x the steps per second of one).
-_BLOG_SIZE = Budget(seeds=5, episodes=500, max_episode_steps=1000, test_episodes=20, test_steps=1000,
-                    extra=dict(rollouts=128))
+_BLOG_SIZE = ActorCriticBudget(seeds=5, episodes=500, max_episode_steps=1000, test_episodes=20, test_steps=1000,
+                               rollouts=128)
 
 
-@study("ac_blog", book=Budget(seeds=2, episodes=15, max_episode_steps=200, test_episodes=10, test_steps=200,
-                              extra=dict(rollouts=16)),
+@study("ac_blog",
+       book=ActorCriticBudget(seeds=2, episodes=15, max_episode_steps=200, test_episodes=10, test_steps=200,
+                              rollouts=16),
        full=_BLOG_SIZE,
        chapter="ch-actor-critic", verify=_verify)
-def run_blog(budget: Budget, out) -> dict:
+def run_blog(budget: ActorCriticBudget, out) -> dict:
     """The blog's actor-critic at full size: vanilla, vanilla with Adam, stabilised; S seeds each."""
     res = _run_configs(list(BLOG_CONFIGS), budget, out)
     return {"config": {"configs": res["configs"], "test_seed": TEST_SEED}, "seeds": res["seeds"],
             "metrics": res["metrics"]}
 
 
-@study("ac_ablation", book=Budget(seeds=2, episodes=15, max_episode_steps=200, test_episodes=10, test_steps=200,
-                                  extra=dict(rollouts=16)),
+@study("ac_ablation",
+       book=ActorCriticBudget(seeds=2, episodes=15, max_episode_steps=200, test_episodes=10, test_steps=200,
+                              rollouts=16),
        full=_BLOG_SIZE,
        chapter="ch-actor-critic", verify=_verify)
-def run_ablation(budget: Budget, out) -> dict:
+def run_ablation(budget: ActorCriticBudget, out) -> dict:
     """The stabilised actor-critic with one fix removed at a time, full size, S seeds each."""
     res = _run_configs(list(ABLATION), budget, out)
     return {"config": {"configs": res["configs"], "test_seed": TEST_SEED, "full_configuration": "stabilised"},
             "seeds": res["seeds"], "metrics": res["metrics"]}
 
 
-@study("ac_sensitivity", book=Budget(seeds=2, episodes=10, max_episode_steps=200, test_episodes=10, test_steps=200,
-                                     extra=dict(rollouts=8)),
+@study("ac_sensitivity",
+       book=ActorCriticBudget(seeds=2, episodes=10, max_episode_steps=200, test_episodes=10, test_steps=200,
+                              rollouts=8),
        full=_STORED,
        chapter="ch-actor-critic", verify=_verify)
-def run_sensitivity(budget: Budget, out) -> dict:
+def run_sensitivity(budget: ActorCriticBudget, out) -> dict:
     """The stabilised actor-critic with another force or start distribution, each tested on its own task."""
     res = _run_configs(list(SENSITIVITY), budget, out)
     return {"config": {"configs": res["configs"], "test_seed": TEST_SEED, "full_configuration": "F=10, start ±0.05"},

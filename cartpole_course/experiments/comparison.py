@@ -27,10 +27,46 @@ import numpy as np
 from ..compare import (BALANCE_COLUMNS, CHANGES, SWINGUP_COLUMNS, Episodes, Plant, QuadraticTask, balance_trial,
                        build_contestants, decision_time, exact_cost, gain_distance, get_entry, grid_trial,
                        identify_and_design, lines_of_code, run, summarize, sweep, swingup_trial)
-from ._study import Budget, Check, study
+from . import _tasks
+from ._study import Budget, Check, size, study
 
 __all__ = ["ARRAY_TYPES", "LEARNING", "TRIALS", "episodes_from", "judge_gains", "key", "learning_configs",
            "make_trials"]
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class LqrLearningBudget(Budget):
+    """lqr_learning's size: the common sizes, and the identification lengths."""
+
+    identify_steps: tuple = size("ints")
+    """Steps of data the identification uses, one design per length."""
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ArenaTreeBudget(Budget):
+    """lqr_tree_arena's size: the tree builder's options (its rounds)."""
+
+    build: dict = size("options")
+    """Keyword arguments of ``build_tree`` over the arena's defaults."""
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ComparisonBudget(Budget):
+    """The arena's size: episodes of each trial, the basin grid and the timing repeats."""
+
+    wide_episodes: int = size()
+    """Episodes of the wide balance trial."""
+    grid: int = size()
+    """Points per side of the basin grid."""
+    swingup_episodes: int = size()
+    """Episodes of the swing-up trial."""
+    search_episodes: int = size()
+    """Episodes the (slow) search controller plays of each trial."""
+    robust_episodes: int = size()
+    """Episodes of each robustness sweep."""
+    timing_repeats: int = size()
+    """Repeats of the decision-time measurement."""
+
 
 # ------------------------------------------------------------ lqr_learning
 #: The learners' settings (tuned once on seeds 100-103, then fixed; see the chapter).
@@ -103,18 +139,22 @@ def _verify_learning(stored):
                             "conditioned here; measured 2.8e-13 relative under the foreign-CPU mode")]
 
 
-@study("lqr_learning", book=Budget(seeds=2, episodes=20, extra={"identify_steps": [100, 1000]}),
-       full=Budget(seeds=10, episodes=600, extra={"identify_steps": [50, 100, 200, 500, 1000, 2000, 5000, 10000]}),
+@study("lqr_learning", book=LqrLearningBudget(seeds=2, episodes=20, identify_steps=[100, 1000]),
+       full=LqrLearningBudget(seeds=10, episodes=600, identify_steps=[50, 100, 200, 500, 1000, 2000, 5000, 10000]),
        chapter="ch-comparison", verify=_verify_learning)
-def run_lqr_learning(budget: Budget, out) -> dict:
+def run_lqr_learning(budget: LqrLearningBudget, out) -> dict:
     """Learn a = K s model-free (random search, linear REINFORCE) and from a fitted model; judge against K_inf."""
     from ..rl import linear_reinforce, random_search
 
     seeds = list(range(budget.seeds))
     task = QuadraticTask()
     rs_cfg, lr_cfg = learning_configs(budget.episodes)
-    results = {"random_search": random_search.train(rs_cfg, seeds=seeds),
-               "linear_reinforce": linear_reinforce.train(lr_cfg, seeds=seeds)}
+    steps_list = list(budget.identify_steps)
+    rs, lr, ident = _tasks.run_tasks([_tasks.task(random_search.train, rs_cfg, seeds=seeds),
+                                      _tasks.task(linear_reinforce.train, lr_cfg, seeds=seeds),
+                                      _tasks.task(_identify, task, steps_list, seeds)],
+                                     "learners (all seeds each) and the identification")
+    results = {"random_search": rs, "linear_reinforce": lr}
     arrays, metrics = {}, {}
     for name, res in results.items():
         gap, dist = judge_gains(res.gains, task)
@@ -126,8 +166,6 @@ def run_lqr_learning(budget: Budget, out) -> dict:
                          "steps_to_gap_10pct": _first_below(gap, res.env_steps, 0.10),
                          "steps_to_gap_1pct": _first_below(gap, res.env_steps, 0.01),
                          "env_steps": int(res.env_steps[-1]), "train_seconds_per_seed": res.seconds / len(seeds)}
-    steps_list = list(budget["identify_steps"])
-    ident = _identify(task, steps_list, seeds)
     gap, dist = judge_gains(ident, task)
     arrays.update({"identify_steps": np.array(steps_list), "identify_gains": ident, "identify_gap": gap,
                    "identify_distance": dist})
@@ -154,7 +192,7 @@ def _arena_tree_args(budget: Budget) -> tuple:
     from .lqr_trees import REGION
 
     plant = Plant()
-    return (plant.params, plant.force_limit, REGION, 0), {**ARENA_BUILD, **budget["build"]}
+    return (plant.params, plant.force_limit, REGION, 0), {**ARENA_BUILD, **budget.build}
 
 
 def _verify_arena_tree(stored):
@@ -168,16 +206,21 @@ def _verify_arena_tree(stored):
     return tree_prefix_checks(tree, again)
 
 
-@study("lqr_tree_arena", book=Budget(seeds=1, extra={"build": {"max_rounds": 3}}),
-       full=Budget(seeds=1, extra={"build": {}}), chapter="ch-comparison", verify=_verify_arena_tree)
-def run_arena_tree(budget: Budget, out) -> dict:
-    """The LQR-tree of Part IV: the LQR-trees chapter's build, for the arena's plant (Gymnasium's robot, 10 N)."""
+def _timed_build(args, options):
+    """The arena's tree and the CPU seconds its build took (one task: the rounds build on each other)."""
     from ..lqr_trees import build_tree
 
-    args, options = _arena_tree_args(budget)
     start = time.process_time()
     tree = build_tree(*args, **options)
-    cpu = time.process_time() - start
+    return tree, time.process_time() - start
+
+
+@study("lqr_tree_arena", book=ArenaTreeBudget(seeds=1, build={"max_rounds": 3}),
+       full=ArenaTreeBudget(seeds=1, build={}), chapter="ch-comparison", verify=_verify_arena_tree)
+def run_arena_tree(budget: ArenaTreeBudget, out) -> dict:
+    """The LQR-tree of Part IV: the LQR-trees chapter's build, for the arena's plant (Gymnasium's robot, 10 N)."""
+    args, options = _arena_tree_args(budget)
+    tree, cpu = _tasks.run_tasks([_tasks.task(_timed_build, args, options)], "the build (one sequence of rounds)")[0]
     tree.save(out / "tree.npz")
     info = tree.info
     metrics = {"branches": tree.n_branches, "nodes": tree.n_nodes, "entry_nodes": int(tree.entry.sum()),
@@ -207,11 +250,11 @@ def key(name: str) -> str:
 def make_trials(budget: Budget) -> dict:
     """The trials of the study at this budget."""
     n = budget.test_episodes
-    g = budget["grid"]
+    g = budget.grid
     return {"balance": balance_trial(n),
-            "wide": balance_trial(budget["wide_episodes"], bounds=(-0.2, 0.2), name="wide"),
+            "wide": balance_trial(budget.wide_episodes, bounds=(-0.2, 0.2), name="wide"),
             "basin": grid_trial(np.linspace(-np.pi, np.pi, g), np.linspace(-8.0, 8.0, g)),
-            "swingup": swingup_trial(budget["swingup_episodes"])}
+            "swingup": swingup_trial(budget.swingup_episodes)}
 
 
 def _store(ep: Episodes) -> dict:
@@ -228,7 +271,7 @@ def episodes_from(arrays: dict, name: str, trial: str) -> Episodes:
 
 def _subset_for(contestant, budget):
     """Episodes a slow contestant plays (the first few of each trial); None: all."""
-    return budget["search_episodes"] if contestant.name == "search" else None
+    return budget.search_episodes if contestant.name == "search" else None
 
 
 def _verify_arena(stored):
@@ -288,13 +331,13 @@ def _play(name: str, budget: Budget) -> dict:
         entry["episodes"] = int(ep.lengths.shape[1])
         out["metrics"][tname] = entry
     if c.name != "search":
-        robust = trials["balance"].subset(slice(0, budget["robust_episodes"]))
+        robust = trials["balance"].subset(slice(0, budget.robust_episodes))
         for change in CHANGES:
             out["robustness"][change.name] = sweep([c], robust, change, plant)
     out["row"] = {"name": c.name, "family": c.family, "chapter": c.chapter, "members": c.members,
                   "source": c.source, "lines_of_code": lines_of_code(c.source), "note": c.note,
                   "ideal_actuator": c.ideal_actuator, "needs": c.needs}
-    out["decision_us"] = decision_time(c, repeats=1 if c.name == "search" else budget["timing_repeats"])
+    out["decision_us"] = decision_time(c, repeats=1 if c.name == "search" else budget.timing_repeats)
     out["seconds"] = round(time.perf_counter() - start, 1)
     return out
 
@@ -302,35 +345,31 @@ def _play(name: str, budget: Budget) -> dict:
 def _redesign(name: str, budget: Budget) -> dict:
     """The robustness rows of entry ``name`` rebuilt for every changed plant: one worker's job."""
     plant = Plant()
-    robust = make_trials(budget)["balance"].subset(slice(0, budget["robust_episodes"]))
+    robust = make_trials(budget)["balance"].subset(slice(0, budget.robust_episodes))
     return {change.name: sweep([], robust, change, plant, redesigned=[get_entry(name)]) for change in CHANGES}
 
 
 @study("comparison",
-       book=Budget(seeds=1, test_episodes=40, extra={"wide_episodes": 20, "grid": 7, "swingup_episodes": 4,
-                                                      "search_episodes": 1, "robust_episodes": 10,
-                                                      "timing_repeats": 5}),
-       full=Budget(seeds=1, test_episodes=1000, extra={"wide_episodes": 300, "grid": 31, "swingup_episodes": 20,
-                                                        "search_episodes": 5, "robust_episodes": 100,
-                                                        "timing_repeats": 20}),
-       chapter="ch-comparison", verify=_verify_arena)
-def run_comparison(budget: Budget, out, n_jobs: int = 2) -> dict:
+       book=ComparisonBudget(seeds=1, test_episodes=40, wide_episodes=20, grid=7, swingup_episodes=4,
+                             search_episodes=1, robust_episodes=10, timing_repeats=5),
+       full=ComparisonBudget(seeds=1, test_episodes=1000, wide_episodes=300, grid=31, swingup_episodes=20,
+                             search_episodes=5, robust_episodes=100, timing_repeats=20),
+       chapter="ch-comparison", verify=_verify_arena,
+       reads=("variance", "lqr_learning", "ac_blog", "pg_cartpole", "sarsa_cartpole_optimistic", "lqr_tree_arena"))
+def run_comparison(budget: ComparisonBudget, out) -> dict:
     """Every landed contestant on the same plant: balance, wide starts, basin grid, swing-up, robustness, cost.
 
-    Each contestant (and each redesigned entry of the robustness sweeps) is one job; the jobs run on
-    ``n_jobs`` processes, and the results do not depend on ``n_jobs``.
+    Each contestant (and each redesigned entry of the robustness sweeps) is one task (:func:`run_tasks`).
     """
-    import joblib
-
     from ..compare import ENTRIES
 
     plant = Plant()
     trials = make_trials(budget)
     names = [e.name for e in ENTRIES]
     order = sorted(names, key=lambda nm: (nm not in _SLOW_FIRST, _SLOW_FIRST.index(nm) if nm in _SLOW_FIRST else 0))
-    jobs = [joblib.delayed(_play)(nm, budget) for nm in order] + [joblib.delayed(_redesign)(nm, budget)
-                                                                  for nm in REDESIGNED]
-    done = joblib.Parallel(n_jobs=n_jobs)(jobs)
+    done = _tasks.run_tasks([_tasks.task(_play, nm, budget) for nm in order]
+                            + [_tasks.task(_redesign, nm, budget) for nm in REDESIGNED],
+                            "contestants and redesigned entries")
     played = {d["name"]: d for d in done[:len(order)]}
     redesigned = dict(zip(REDESIGNED, done[len(order):]))
     ran = [played[nm] for nm in names if "missing" not in played[nm]]
@@ -361,8 +400,8 @@ def run_comparison(budget: Budget, out, n_jobs: int = 2) -> dict:
                              "x_limit": tr.x_limit, "theta_limit": tr.theta_limit} for t, tr in trials.items()},
               "changes": [{"name": c.name, "field": c.field, "levels": list(c.levels), "unit": c.unit}
                           for c in CHANGES],
-              "robust_episodes": budget["robust_episodes"], "search_episodes": budget["search_episodes"],
-              "redesigned": list(REDESIGNED), "grid": budget["grid"]}
+              "robust_episodes": budget.robust_episodes, "search_episodes": budget.search_episodes,
+              "redesigned": list(REDESIGNED), "grid": budget.grid}
     metrics["robustness"] = rob_metrics
     metrics["decision_us"] = {d["name"]: d["decision_us"] for d in ran}
     metrics["job_seconds"] = {d["name"]: d["seconds"] for d in ran}  # wall time of each contestant's job

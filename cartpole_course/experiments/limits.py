@@ -18,16 +18,30 @@ Files: ``mpc.npz`` with ``theta`` (n,), ``theta_dot`` (n,), ``success`` (n, n)
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..control.basins import BasinResult, basin_of_attraction
 from ..control.lqr import upright_discrete_system
 from ..control.mpc import MPCController
 from ..params import CartPoleParams
-from ._study import Budget, Check, study
+from ._study import Budget, Check, size, study
+from ._tasks import run_tasks, task
 
 __all__ = ["BASIN_STEPS", "FORCE_LIMIT", "LINE_END", "LINE_STEP", "WINDOW", "mpc_controller", "mpc_line_state",
            "mpc_row", "stored_basin", "window"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class MpcBasinBudget(Budget):
+    """limits_mpc's size: the window's grid and the line from rest."""
+
+    n: int = size()
+    """Points per side of the window's grid."""
+    line_end: float = size("number", least=0)
+    """The line from rest runs over theta in [0, line_end] (rad)."""
+
 
 PARAMS = CartPoleParams.blog()
 FORCE_LIMIT = 1.0  # N, the blog's actuator limit
@@ -95,18 +109,18 @@ def _verify(stored):
 
 
 @study("limits_mpc", chapter="ch-limits", verify=_verify,
-       book=Budget(seeds=1, extra={"n": 5, "line_end": 0.03}),
-       full=Budget(seeds=1, extra={"n": WINDOW["n"], "line_end": LINE_END}))
-def run(budget: Budget, out) -> dict:
+       book=MpcBasinBudget(seeds=1, n=5, line_end=0.03),
+       full=MpcBasinBudget(seeds=1, n=WINDOW["n"], line_end=LINE_END))
+def run(budget: MpcBasinBudget, out) -> dict:
     """The MPC's basin on the chapter's window, row by row, and on the line from rest."""
-    theta, theta_dot = window(int(budget["n"]))
-    rows = [mpc_row(t, theta_dot) for t in theta]
+    theta, theta_dot = window(budget.n)
+    rows = run_tasks([task(mpc_row, t, theta_dot) for t in theta], "rows of the window")
     success = np.concatenate([r.success for r, _ in rows])
     left_track = np.concatenate([r.left_track for r, _ in rows])
     final_states = np.concatenate([r.final_states for r, _ in rows])
     fallbacks = np.array([f for _, f in rows])
-    line_theta = np.arange(0.0, float(budget["line_end"]) + LINE_STEP / 2, LINE_STEP)
-    line_success = np.array([mpc_line_state(t) for t in line_theta])
+    line_theta = np.arange(0.0, budget.line_end + LINE_STEP / 2, LINE_STEP)
+    line_success = np.array(run_tasks([task(mpc_line_state, t) for t in line_theta], "states of the line"))
     np.savez_compressed(out / "mpc.npz", theta=theta, theta_dot=theta_dot, success=success, left_track=left_track,
                         final_states=final_states, fallbacks=fallbacks,
                         line_theta=line_theta, line_success=line_success)
@@ -115,7 +129,7 @@ def run(budget: Budget, out) -> dict:
     first = rows[0][0]
     return {"config": {"window": dict(WINDOW), "horizon": 50, "steps": BASIN_STEPS, "force_limit": FORCE_LIMIT,
                        "hold_steps": int(first.hold_steps), "tol": np.asarray(first.tol).tolist(),
-                       "params": "CartPoleParams.blog()", "line_step": LINE_STEP, "line_end": float(budget["line_end"]),
+                       "params": "CartPoleParams.blog()", "line_step": LINE_STEP, "line_end": budget.line_end,
                        "controller": "MPCController(N=50, terminal_reward='lqr', backend='osqp'), a new one per row"},
             "seeds": [], "metrics": {"area_fraction": float(success.mean()), "fallbacks": int(fallbacks.sum()),
                                      "line_edge_rad": edge}}

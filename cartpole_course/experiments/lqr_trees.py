@@ -29,6 +29,8 @@ points a side, and which starts that rules out.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import math
 import time
 
@@ -43,11 +45,45 @@ from ..lqr_trees.reach import reach_test
 from ..params import CartPoleParams
 from ..system.simulate import linear_policy, simulate, wrap_angle
 from . import limits
-from ._study import Budget, Check, study
+from ._study import Budget, Check, size, study
+from ._tasks import run_tasks, task
 
 __all__ = ["PARAMS", "FORCE_LIMIT", "REGION", "BUILD", "blog_gain", "energy_policy", "grid", "basin_map",
            "controllers", "VARIANTS", "VARIANT", "MPC_WINDOW", "variant_params", "variant_controllers",
            "variant_grid", "variant_steps", "mpc_controller", "mpc_window", "VERIFY_STEPS", "energy_rungs"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class LqrTreeBudget(Budget):
+    """lqr_trees' size: the tree builder's options, and the grids and samples that measure the tree."""
+
+    grid: int = size()
+    """Points per side of the basin maps."""
+    robust_grid: int = size()
+    """Points per side of the robustness maps."""
+    verify_samples: int = size()
+    """Sampled starts inside the funnels whose convergence is checked."""
+    reach_grid: int = size()
+    """Points per side of the reach test's grid of starts."""
+    reach_iterations: int = size()
+    """Iterations of the reach test's trajectory optimisation."""
+    build: dict = size("options")
+    """Keyword arguments of ``build_tree`` (its rounds and samples)."""
+    variant_grid: int = size()
+    """Points per side of the variant's maps."""
+    mpc: bool = size("flag")
+    """Whether to map the MPC's basin on the same window (slow)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class EnergyReachBudget(Budget):
+    """energy_reach's size: the basin grid, and the dynamic programs (grid size, steps, omega_max)."""
+
+    grid: int = size()
+    """Points per side of the basin grid whose starts are classified."""
+    rungs: tuple = size("rows")
+    """One dynamic program per row: (points per side, steps, largest |omega| in rad/s)."""
+
 
 PARAMS = CartPoleParams.blog()
 FORCE_LIMIT = 1.0
@@ -207,83 +243,136 @@ def _verify(stored):
     return checks
 
 
-@study("lqr_trees", chapter="ch-lqr-trees", verify=_verify,
-       book=Budget(seeds=1, extra={"grid": 31, "robust_grid": 15, "verify_samples": 100, "reach_grid": 5,
-                                   "reach_iterations": 20, "build": {**BUILD, "max_rounds": 10, "final_rounds": 2},
-                                   "variant_grid": 21, "mpc": False}),
-       full=Budget(seeds=1, extra={"grid": 101, "robust_grid": 51, "verify_samples": 3000, "reach_grid": 15,
-                                   "reach_iterations": 40, "build": BUILD,
-                                   "variant_grid": 101, "mpc": True}))
-def run(budget: Budget, out) -> dict:
-    """The chapter's LQR-tree (|F| <= 1 N, blog's robot): build, basins, robustness, verification, reach."""
-    n, seed = budget["grid"], 0
-    timings = {}
+# ------------------------------------------------- the study's tasks (each a function of its arguments)
+#: The variant's maps: in the report's degree reading, and in radians.
+VARIANT_READINGS = (("deg", ("lqr", "near", "wide", "near_discrete", "near_affine")), ("rad", ("lqr", "near")))
+
+
+def _timed(fn, *args):
+    """``fn(*args)`` and its wall seconds."""
+    t0 = time.perf_counter()
+    out = fn(*args)
+    return out, time.perf_counter() - t0
+
+
+def _timed_tree(build, seed):
+    """The chapter's tree, and the wall and CPU seconds of its build."""
     t0, c0 = time.perf_counter(), time.process_time()
-    tree = build_tree(PARAMS, FORCE_LIMIT, REGION, seed, **budget["build"])
-    timings["build_wall"], timings["build_cpu"] = time.perf_counter() - t0, time.process_time() - c0
-    tree.save(out / "tree.npz")
+    tree = build_tree(PARAMS, FORCE_LIMIT, REGION, seed, **build)
+    return tree, time.perf_counter() - t0, time.process_time() - c0
 
-    maps = {"in_funnel": _in_funnel(tree, n)}
-    for name, (factory, limit) in controllers(tree).items():
-        for steps in (500, 1500):
-            t0 = time.perf_counter()
-            maps[f"{name}_{steps}"] = basin_map(factory, n, steps, force_limit=limit)
-            timings[f"basin_{name}_{steps}"] = time.perf_counter() - t0
-    np.savez_compressed(out / "basins.npz", **maps)
 
-    rn = budget["robust_grid"]
-    robust = {}
-    for label, fld, factor in VARIANTS:
-        p = PARAMS.replace(**{fld: getattr(PARAMS, fld) * factor})
-        for name, factory in (("tree", lambda: tree.policy), ("energy", energy_policy)):
-            robust[f"{fld}_{factor}_{name}"] = basin_map(factory, rn, 1500, params=p)
-    for name, factory in (("tree", lambda: tree.policy), ("energy", energy_policy)):
-        robust[f"nominal_{name}"] = basin_map(factory, rn, 1500)
-    np.savez_compressed(out / "robust.npz", **robust)
+def _basin(tree, name, n, steps):
+    factory, limit = controllers(tree)[name]
+    return basin_map(factory, n, steps, force_limit=limit)
 
+
+def _robust(tree, name, rn, fld=None, factor=None):
+    """A robustness map of the tree's or the energy controller's policy; nominal when ``fld`` is None."""
+    factory = (lambda: tree.policy) if name == "tree" else energy_policy
+    if fld is None:
+        return basin_map(factory, rn, 1500)
+    return basin_map(factory, rn, 1500, params=PARAMS.replace(**{fld: getattr(PARAMS, fld) * factor}))
+
+
+def _verify_funnels(tree, samples):
+    """Sampled starts inside the funnels, and whether the tree's policy brings each to the goal."""
     rng = np.random.default_rng(12345)
-    draws = rng.uniform(REGION[0], REGION[1], size=(20 * budget["verify_samples"], 4))
-    inside = draws[tree.contains(draws)][:budget["verify_samples"]]
-    ok = _converges(tree.policy, inside, VERIFY_STEPS)
-    np.savez_compressed(out / "verify.npz", states=inside, converged=ok)
+    draws = rng.uniform(REGION[0], REGION[1], size=(20 * samples, 4))
+    inside = draws[tree.contains(draws)][:samples]
+    return inside, _converges(tree.policy, inside, VERIFY_STEPS)
 
-    th, om = grid(budget["reach_grid"])
+
+def _reach(tree, reach_grid, iterations):
+    th, om = grid(reach_grid)
     T, O = np.meshgrid(th, om, indexing="ij")
     starts = np.stack([0 * T, 0 * T, T, O], axis=-1).reshape(-1, 4)
-    t0 = time.perf_counter()
-    reach = reach_test(PARAMS, starts, 500, FORCE_LIMIT, tree.K[0], iterations=budget["reach_iterations"])
-    timings["reach"] = time.perf_counter() - t0
-    tree_ok = _converges(tree.policy, starts, 500)
-    energy_ok = _converges(energy_policy(), starts, 500)
+    reach = reach_test(PARAMS, starts, 500, FORCE_LIMIT, tree.K[0], iterations=iterations)
+    return reach, _converges(tree.policy, starts, 500), _converges(energy_policy(), starts, 500), starts
+
+
+def _mpc_window(tree):
+    wth, wom = mpc_window()
+    ctl = mpc_controller()
+    mpc_ok = basin_of_attraction(ctl, wth, wom, PARAMS, steps=500, force_limit=FORCE_LIMIT, vectorized=False).success
+    tree_win = basin_of_attraction(tree.policy, wth, wom, PARAMS, steps=500, force_limit=FORCE_LIMIT).success
+    return mpc_ok, tree_win, wth, wom, ctl.n_fallback
+
+
+def _variant(controller, nv, reading):
+    th_v, om_v = variant_grid(nv, reading)
+    return variant_steps(*controller, th_v, om_v)
+
+
+@study("lqr_trees", chapter="ch-lqr-trees", verify=_verify,
+       book=LqrTreeBudget(seeds=1, grid=31, robust_grid=15, verify_samples=100, reach_grid=5, reach_iterations=20,
+                          build={**BUILD, "max_rounds": 10, "final_rounds": 2}, variant_grid=21, mpc=False),
+       full=LqrTreeBudget(seeds=1, grid=101, robust_grid=51, verify_samples=3000, reach_grid=15, reach_iterations=40,
+                          build=BUILD, variant_grid=101, mpc=True))
+def run(budget: LqrTreeBudget, out) -> dict:
+    """The chapter's LQR-tree (|F| <= 1 N, blog's robot): build, basins, robustness, verification, reach."""
+    n, seed = budget.grid, 0
+    timings = {}
+    tree, timings["build_wall"], timings["build_cpu"] = run_tasks(
+        [task(_timed_tree, budget.build, seed)], "the build (one sequence of rounds)")[0]
+    tree.save(out / "tree.npz")
+
+    # everything else measures the built tree: independent tasks, all sent at once
+    jobs = {f"basin {name} {steps}": task(_timed, _basin, tree, name, n, steps)
+            for name in controllers(tree) for steps in (500, 1500)}
+    rn = budget.robust_grid
+    for label, fld, factor in VARIANTS:
+        for name in ("tree", "energy"):
+            jobs[f"robust {fld}_{factor}_{name}"] = task(_timed, _robust, tree, name, rn, fld, factor)
+    for name in ("tree", "energy"):
+        jobs[f"robust nominal_{name}"] = task(_timed, _robust, tree, name, rn)
+    jobs["verify"] = task(_timed, _verify_funnels, tree, budget.verify_samples)
+    jobs["reach"] = task(_timed, _reach, tree, budget.reach_grid, budget.reach_iterations)
+    if budget.mpc:
+        jobs["mpc_window"] = task(_timed, _mpc_window, tree)
+    nv = budget.variant_grid
+    ctls = variant_controllers()
+    for reading, names in VARIANT_READINGS:
+        for name in names:
+            jobs[f"variant {reading} {name}"] = task(_timed, _variant, ctls[name], nv, reading)
+    done = dict(zip(jobs, run_tasks(list(jobs.values()), "maps, checks and tests of the built tree")))
+    seconds = {k: v[1] for k, v in done.items()}
+    done = {k: v[0] for k, v in done.items()}
+
+    maps = {"in_funnel": _in_funnel(tree, n)}
+    for name in controllers(tree):
+        for steps in (500, 1500):
+            maps[f"{name}_{steps}"] = done[f"basin {name} {steps}"]
+            timings[f"basin_{name}_{steps}"] = seconds[f"basin {name} {steps}"]
+    np.savez_compressed(out / "basins.npz", **maps)
+
+    robust = {k[len("robust "):]: v for k, v in done.items() if k.startswith("robust ")}
+    np.savez_compressed(out / "robust.npz", **robust)
+
+    inside, ok = done["verify"]
+    np.savez_compressed(out / "verify.npz", states=inside, converged=ok)
+
+    reach, tree_ok, energy_ok, starts = done["reach"]
+    timings["reach"] = seconds["reach"]
     np.savez_compressed(out / "reach.npz", reached=reach.reached, error=reach.error, warm_start=reach.warm_start,
                         tree=tree_ok, energy=energy_ok, starts=starts)
 
-    if budget["mpc"]:
-        t0 = time.perf_counter()
-        wth, wom = mpc_window()
-        ctl = mpc_controller()
-        mpc_ok = basin_of_attraction(ctl, wth, wom, PARAMS, steps=500, force_limit=FORCE_LIMIT,
-                                     vectorized=False).success
-        timings["mpc_window"] = time.perf_counter() - t0
-        tree_win = basin_of_attraction(tree.policy, wth, wom, PARAMS, steps=500, force_limit=FORCE_LIMIT).success
+    if budget.mpc:
+        mpc_ok, tree_win, wth, wom, fallbacks = done["mpc_window"]
+        timings["mpc_window"] = seconds["mpc_window"]
         np.savez_compressed(out / "mpc.npz", mpc=mpc_ok, tree=tree_win, theta=wth, theta_dot=wom,
-                            fallbacks=np.array(ctl.n_fallback))
+                            fallbacks=np.array(fallbacks))
 
-    nv = budget["variant_grid"]
-    t0 = time.perf_counter()
     variant = {}
-    ctls = variant_controllers()
-    for reading, names in (("deg", ("lqr", "near", "wide", "near_discrete", "near_affine")),
-                           ("rad", ("lqr", "near"))):
-        th_v, om_v = variant_grid(nv, reading)
+    for reading, names in VARIANT_READINGS:
         for name in names:
-            angle, full = variant_steps(*ctls[name], th_v, om_v)
+            angle, full = done[f"variant {reading} {name}"]
             variant[f"{reading}_{name}_angle"] = angle.astype(np.int16)
             variant[f"{reading}_{name}_full"] = full.astype(np.int16)
     for name, (pts, gains) in ctls.items():
         variant[f"points_{name}"], variant[f"gains_{name}"] = pts, gains
     np.savez_compressed(out / "variant.npz", **variant)
-    timings["variant"] = time.perf_counter() - t0
+    timings["variant"] = sum(v for k, v in seconds.items() if k.startswith("variant "))
 
     metrics = {f"area_{k}": float(v.mean()) for k, v in maps.items()}
     metrics.update({"branches": tree.n_branches, "nodes": tree.n_nodes, "entry_nodes": int(tree.entry.sum()),
@@ -296,22 +385,32 @@ def run(budget: Budget, out) -> dict:
                     "robust": {k: float(v.mean()) for k, v in robust.items()},
                     "seconds": {k: round(v, 1) for k, v in timings.items()}})
     config = {"seed": seed, "grid": n, "robust_grid": rn, "region": [list(r) for r in REGION],
-              "force_limit": FORCE_LIMIT, "build": budget["build"], "variants": [list(v) for v in VARIANTS],
-              "verify_samples": budget["verify_samples"], "reach_grid": budget["reach_grid"],
-              "variant_grid": nv, "variant": VARIANT, "mpc_window": MPC_WINDOW if budget["mpc"] else None}
+              "force_limit": FORCE_LIMIT, "build": budget.build, "variants": [list(v) for v in VARIANTS],
+              "verify_samples": budget.verify_samples, "reach_grid": budget.reach_grid,
+              "variant_grid": nv, "variant": VARIANT, "mpc_window": MPC_WINDOW if budget.mpc else None}
     return {"config": config, "seeds": [seed], "metrics": metrics}
 
 
 # ------------------------------------------------------------------ energy_reach
-def energy_rungs(stored_or_budget) -> list:
+def energy_rungs(budget: "EnergyReachBudget") -> list:
     """The dynamic programs of the study: (grid size, steps, omega_max, key)."""
-    return [(int(n), int(steps), float(om), f"{n}_{steps}_{om:g}") for n, steps, om in stored_or_budget["rungs"]]
+    return [(int(n), int(steps), float(om), f"{n}_{steps}_{om:g}") for n, steps, om in budget.rungs]
 
 
 def _energy_run(n, steps, omega_max):
     from ..lqr_trees.energy import energy_reach
 
     return energy_reach(PARAMS, FORCE_LIMIT, steps, n_theta=n, n_theta_dot=n, omega_max=omega_max)
+
+
+def _energy_rung(n, steps, omega_max, n_grid):
+    """One rung of energy_reach (a task): the bounds on the basin grid, the starts out of reach, the hanging
+    state's upper bound, and the seconds it took."""
+    t0 = time.perf_counter()
+    res = _energy_run(n, steps, omega_max)
+    seconds = round(time.perf_counter() - t0, 1)
+    upper, lower, out_ = _on_grid(res, n_grid)
+    return upper, lower, out_, float(res.bounds(math.pi, 0.0)[0]), seconds
 
 
 def _on_grid(result, n_grid):
@@ -335,23 +434,23 @@ def _verify_energy(stored):
 
 
 @study("energy_reach", chapter="ch-lqr-trees", verify=_verify_energy,
-       book=Budget(seeds=1, extra={"grid": 31, "rungs": [[60, 50, 14.0], [100, 50, 14.0]]}),
-       full=Budget(seeds=1, extra={"grid": 101, "rungs": [[100, 450, 14.0], [200, 450, 14.0], [400, 450, 14.0],
-                                                          [800, 450, 14.0], [1600, 450, 14.0], [400, 450, 18.0],
-                                                          [400, 1450, 14.0]]}))
-def run_energy(budget: Budget, out) -> dict:
+       book=EnergyReachBudget(seeds=1, grid=31, rungs=[[60, 50, 14.0], [100, 50, 14.0]]),
+       full=EnergyReachBudget(seeds=1, grid=101, rungs=[[100, 450, 14.0], [200, 450, 14.0], [400, 450, 14.0],
+                                                        [800, 450, 14.0], [1600, 450, 14.0], [400, 450, 18.0],
+                                                        [400, 1450, 14.0]]))
+def run_energy(budget: EnergyReachBudget, out) -> dict:
     """The pole's energy range reachable under |F| <= 1 N (blog's robot) within 9 s and 29 s, by dynamic
     programming on grids of several sizes, and on the basin grid which starts it rules out."""
-    n_grid = budget["grid"]
+    n_grid = budget.grid
     arrays, metrics = {}, {"out_of_reach": {}, "seconds": {}, "hanging_upper": {}}
-    for n, steps, om, key in energy_rungs(budget):
-        t0 = time.perf_counter()
-        res = _energy_run(n, steps, om)
-        metrics["seconds"][key] = round(time.perf_counter() - t0, 1)
-        upper, lower, out_ = _on_grid(res, n_grid)
+    rungs = energy_rungs(budget)
+    done = run_tasks([task(_energy_rung, n, steps, om, n_grid) for n, steps, om, _ in rungs],
+                     "dynamic programs (one per rung)")
+    for (_, _, _, key), (upper, lower, out_, hanging, seconds) in zip(rungs, done):
+        metrics["seconds"][key] = seconds
         arrays[f"upper_{key}"], arrays[f"lower_{key}"], arrays[f"out_{key}"] = upper, lower, out_
         metrics["out_of_reach"][key] = float(out_.mean())
-        metrics["hanging_upper"][key] = float(res.bounds(math.pi, 0.0)[0])
+        metrics["hanging_upper"][key] = hanging
     np.savez_compressed(out / "energy.npz", **arrays)
     from ..lqr_trees.energy import tolerance_energies
 

@@ -28,7 +28,7 @@ per-episode policy-gradient estimate (the paired episodes of the evaluator).
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -37,9 +37,23 @@ from ..rl.batched import train_batched as train_reinforce_batched
 from ..rl.one_step_ac import OneStepACConfig, train as train_ac
 from ..rl.reinforce_baseline import ReinforceBaselineConfig, gradient_samples, train as train_rb
 from ..rl.stats import episodes_to_reach, moving_average
-from ._study import PREFIX_WHY, Budget, Check, study
+from ._study import PREFIX_WHY, Budget, Check, size, study
+from ._tasks import run_tasks, task
 
 __all__ = ["SPECS", "SMOOTH", "THRESHOLDS", "first_reach", "pg_config", "stored_pg", "summarise_curve"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class PolicyGradientBudget(Budget):
+    """A report-004 study's size: the common sizes, the greedy tests during training, the variance probe."""
+
+    eval_every: int = size(least=0)
+    """Test the greedy policy every this many episodes (0: never)."""
+    eval_episodes: int = size()
+    """Episodes of each such test."""
+    variance_episodes: int = size(least=0)
+    """Episodes whose gradient variance is measured, with and without the baseline (0: none)."""
+
 
 #: Window (episodes) of the running average the claims are read on.
 SMOOTH = 20
@@ -67,9 +81,9 @@ SPECS = {
 }
 
 
-def pg_config(agent: str, fields: dict, budget: Budget):
+def pg_config(agent: str, fields: dict, budget: PolicyGradientBudget):
     """The configuration of one agent at the budget's size."""
-    sizes = dict(episodes=budget.episodes, eval_every=budget["eval_every"], eval_episodes=budget["eval_episodes"],
+    sizes = dict(episodes=budget.episodes, eval_every=budget.eval_every, eval_episodes=budget.eval_episodes,
                  progress=False)
     if agent == "ac":
         return OneStepACConfig(**fields, **sizes)
@@ -119,20 +133,15 @@ def _variance(res, cfg, n_episodes) -> dict:
     return {"variance_plain": plain, "variance_baseline": base}
 
 
-def _run(study_name, budget, out, n_jobs: int = 2) -> dict:
-    """Train every configuration of the study (side by side on ``n_jobs`` processes), test and summarise each.
-
-    Each configuration is seeded on its own, so the results do not depend on ``n_jobs``.
+def _run(study_name, budget, out) -> dict:
+    """Train every configuration of the study (one task each: its seeds in one stack), test and summarise each.
     """
-    import joblib
-
     seeds = list(range(budget.seeds))
     arrays, networks, metrics, configs = {}, {}, {}, {}
     specs = list(SPECS[study_name].items())
     cfgs = [pg_config(agent, fields, budget) for _, (agent, fields) in specs]
-    n_jobs = max(1, min(n_jobs, len(specs)))
-    trained = joblib.Parallel(n_jobs=n_jobs)(
-        joblib.delayed(_train)(agent, cfg, seeds) for (_, (agent, _)), cfg in zip(specs, cfgs))
+    trained = run_tasks([task(_train, agent, cfg, seeds) for (_, (agent, _)), cfg in zip(specs, cfgs)],
+                        "configurations (all seeds of one in a stack)")
     for i, ((name, (agent, fields)), cfg, res) in enumerate(zip(specs, cfgs, trained)):
         env_id = getattr(cfg, "env_id", "CartPole-v1")
         key = f"c{i}"
@@ -149,8 +158,8 @@ def _run(study_name, budget, out, n_jobs: int = 2) -> dict:
         entry["test_mean"] = float(test.mean())
         entry["env_steps"] = int(res.env_steps)
         entry["train_seconds"] = round(float(res.seconds), 1)
-        if agent == "rb" and cfg.baseline and budget["variance_episodes"]:
-            var = _variance(res, cfg, budget["variance_episodes"])
+        if agent == "rb" and cfg.baseline and budget.variance_episodes:
+            var = _variance(res, cfg, budget.variance_episodes)
             for k, v in var.items():
                 arrays[f"{key}__{k}"] = v
             entry["log_variance_ratio"] = np.log(var["variance_baseline"] / var["variance_plain"]).tolist()
@@ -193,7 +202,7 @@ def _verify(stored, episodes=15) -> list:
     return checks
 
 
-_BOOK = Budget(seeds=2, episodes=6, test_episodes=5, extra=dict(eval_every=3, eval_episodes=2, variance_episodes=5))
+_BOOK = PolicyGradientBudget(seeds=2, episodes=6, test_episodes=5, eval_every=3, eval_episodes=2, variance_episodes=5)
 #: What we store. Report 004's claims are read at 95-350 episodes (its runs are 400-500 episodes),
 #: so the report's size is about 300 episodes of CartPole-v1 and 350 for the width study, x 10
 #: seeds. These agents update after every step. benchmarks/bench_pg.py measures about 450
@@ -201,33 +210,33 @@ _BOOK = Budget(seeds=2, episodes=6, test_episodes=5, extra=dict(eval_every=3, ev
 #: 10 stacked seeds (2.4-3.3 x one seed at a time), and a stack runs only the seeds still training,
 #: so a seed stuck on one action (9-step episodes) costs almost nothing: pg_cartpole at this size
 #: took 1246 s on one process.
-_STORED = Budget(seeds=10, episodes=300, test_episodes=10,
-                 extra=dict(eval_every=10, eval_episodes=3, variance_episodes=10))
+_STORED = PolicyGradientBudget(seeds=10, episodes=300, test_episodes=10, eval_every=10, eval_episodes=3,
+                               variance_episodes=10)
 #: Acrobot-v1: an untrained episode lasts all 500 steps, so 150 episodes x 10 seeds is up to 750,000
 #: steps per agent (about 40 CPU minutes at ~330 steps per CPU second); tests every 25 episodes,
 #: no variance measurement.
-_ACROBOT = Budget(seeds=10, episodes=150, test_episodes=10,
-                  extra=dict(eval_every=25, eval_episodes=3, variance_episodes=0))
-_WIDTH = Budget(seeds=10, episodes=350, test_episodes=10,
-                extra=dict(eval_every=25, eval_episodes=3, variance_episodes=0))
+_ACROBOT = PolicyGradientBudget(seeds=10, episodes=150, test_episodes=10, eval_every=25, eval_episodes=3,
+                                variance_episodes=0)
+_WIDTH = PolicyGradientBudget(seeds=10, episodes=350, test_episodes=10, eval_every=25, eval_episodes=3,
+                              variance_episodes=0)
 
 
 @study("pg_cartpole", book=_BOOK, full=_STORED,
        chapter="ch-actor-critic", verify=_verify)
-def run_cartpole(budget: Budget, out) -> dict:
+def run_cartpole(budget: PolicyGradientBudget, out) -> dict:
     """Report 004 on CartPole-v1: one-step actor-critic, REINFORCE with and without baseline, RL chapter's REINFORCE."""
     return _run("pg_cartpole", budget, out)
 
 
 @study("pg_acrobot", book=_BOOK.replace(episodes=2, eval_every=0, variance_episodes=0),
        full=_ACROBOT, chapter="ch-actor-critic", verify=lambda stored: _verify(stored, episodes=1))
-def run_acrobot(budget: Budget, out) -> dict:
+def run_acrobot(budget: PolicyGradientBudget, out) -> dict:
     """Report 004 on Acrobot-v1: one-step actor-critic and REINFORCE with a learned baseline."""
     return _run("pg_acrobot", budget, out)
 
 
 @study("pg_width", book=_BOOK.replace(variance_episodes=0),
        full=_WIDTH, chapter="ch-actor-critic", verify=_verify)
-def run_width(budget: Budget, out) -> dict:
+def run_width(budget: PolicyGradientBudget, out) -> dict:
     """Report 004's width study: one-step actor-critic on CartPole-v1 with 10 and 20 hidden units."""
     return _run("pg_width", budget, out)

@@ -27,14 +27,15 @@ The slide studies test both.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..rl import TEST_SEED, ReinforceConfig, evaluate_policies, load_policies, save_policies, train
-from ..rl.analysis import checkpoints_reached, concat_results, fit_sine, train_many, turning_points
+from ..rl import TEST_SEED, ReinforceConfig, evaluate_policies, load_policies, save_policies, train, train_batched
+from ..rl.analysis import checkpoints_reached, concat_results, fit_sine, turning_points
 from ..rl.stats import moving_average
 from ._study import PREFIX_WHY, Budget, Check, jsonable, study
+from ._tasks import run_tasks, task
 
 __all__ = ["C_BIASED", "LEARN_WINDOW", "SPECS", "SWEEP", "RewardRuns", "X_BINS", "best_run", "pick_slider",
            "run_studies", "slider", "summarise"]
@@ -111,12 +112,17 @@ def _test(label, reward, kwargs, budget, result, weights):
     return RewardRuns(label, reward, dict(kwargs), budget, result, tests, weights)
 
 
-def run_studies(names, budgets=None, n_jobs: int = 2) -> dict:
-    """Train and test the studies ``names`` together, every training side by side on ``n_jobs`` processes.
+#: A study with a single training (biased, slide) is split into this many seed chunks, each one task
+#: (the split is part of the study, not of where it runs; a chunk trains as the same batch would).
+SEED_PARTS = 2
 
-    A study with a single training (biased, slide) is split into ``n_jobs``
-    parts by seeds. The longest jobs go first. The results do not depend on
-    ``n_jobs``.
+
+def run_studies(names, budgets=None, seed_parts: int = SEED_PARTS) -> dict:
+    """Train and test the studies ``names`` together, every training one task (:func:`run_tasks`).
+
+    A study with a single training (biased, slide) is split by seeds into
+    ``seed_parts`` tasks (the results are the same as one batch's). The
+    longest tasks go first.
 
     Returns
     -------
@@ -132,13 +138,14 @@ def run_studies(names, budgets=None, n_jobs: int = 2) -> dict:
     for name in names:
         b = budgets[name]
         for i, (_, reward, kwargs, _, network) in enumerate(SPECS[name]):
-            parts = n_jobs if (len(SPECS[name]) == 1 and n_jobs > 1) else 1
+            parts = seed_parts if len(SPECS[name]) == 1 else 1
             for chunk in np.array_split(np.arange(b.seeds), min(parts, b.seeds)):
                 cost = len(chunk) ** 0.5 * b.episodes * b.max_episode_steps
                 jobs.append((cost, _config(reward, kwargs, b, network), chunk.tolist()))
                 where.append((name, i))
     order = sorted(range(len(jobs)), key=lambda j: -jobs[j][0])
-    results = train_many([jobs[j][1:] for j in order], n_jobs=n_jobs)
+    results = run_tasks([task(train_batched, replace(jobs[j][1], progress=False), jobs[j][2]) for j in order],
+                        "trainings (seed chunks of a single training)")
     parts = {}
     for j, res in zip(order, results):
         parts.setdefault(where[j], []).append((jobs[j][2][0], res))

@@ -22,30 +22,52 @@ again (each study's ``verify``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..rl import TEST_SEED, ReinforceConfig, evaluate_policies, load_policies, random_baseline, save_policies
-from ..rl.analysis import train_many
+from ..rl import (TEST_SEED, ReinforceConfig, evaluate_policies, load_policies, random_baseline, save_policies,
+                  train_batched)
 from ..rl.stats import bootstrap_diff_ci, episode_stats, first_index_reaching, mean_std_band, separation_rate
-from ._study import PREFIX_WHY, Budget, Check, study
+from ._study import PREFIX_WHY, Budget, Check, size, study
+from ._tasks import run_tasks, task
 
 __all__ = ["VarianceStudy", "first_reach", "train_configs", "variance_configs", "variance_study"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class VarianceBudget(Budget):
+    """variance's size: the common sizes, the training limits and the evaluations during training."""
+
+    limits: tuple = size("ints")
+    """Step limits of the training episodes, one set of seeds each."""
+    eval_every: int = size()
+    """Evaluate the policy every this many episodes."""
+    eval_runs: int = size()
+    """Episodes of each evaluation."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class LearningRateBudget(Budget):
+    """learning_rate's size: the common sizes, and the learning rates compared."""
+
+    learning_rates: tuple = size("numbers", least=0)
+    """The learning rates, one set of seeds each."""
+
 
 LIMITS = (200, 500)
 
 
 # -------------------------------------------------------------- training
-def train_configs(configs, seeds, n_jobs: int = 2) -> list:
-    """Train every configuration on the same seeds, one configuration per joblib process.
+def train_configs(configs, seeds) -> list:
+    """Train every configuration on the same seeds, one task (:func:`run_tasks`) per configuration.
 
     Returns a list of :class:`~cartpole_course.rl.BatchedResult`, in the order of
-    ``configs`` (:func:`cartpole_course.rl.analysis.train_many` with one job per
-    configuration; the results do not depend on ``n_jobs``).
+    ``configs`` (each is :func:`cartpole_course.rl.train_batched` of the seeds, in one batch).
     """
     seeds = list(seeds)
-    return train_many([(c, seeds) for c in configs], n_jobs=n_jobs)
+    return run_tasks([task(train_batched, replace(c, progress=False), seeds) for c in configs],
+                     "configurations (all seeds in one batch)")
 
 
 @dataclass
@@ -112,7 +134,7 @@ def variance_configs(episodes, limits=LIMITS, eval_every=100, eval_runs=5, test_
 
 
 def variance_study(n_seeds=30, limits=LIMITS, episodes=500, eval_every=100, eval_runs=5, test_episodes=100,
-                   test_steps=500, n_jobs=2, **config) -> VarianceStudy:
+                   test_steps=500, **config) -> VarianceStudy:
     """Train ``n_seeds`` seeds per training episode limit and test the final policies.
 
     Parameters
@@ -130,14 +152,12 @@ def variance_study(n_seeds=30, limits=LIMITS, episodes=500, eval_every=100, eval
     test_episodes, test_steps : int
         The final test: each final policy over ``test_episodes`` episodes,
         greedy and with sampled actions.
-    n_jobs : int
-        Processes (one per limit at most).
     **config
         Other :class:`~cartpole_course.rl.ReinforceConfig` fields (learning_rate, ...).
     """
     seeds = list(range(n_seeds))
     configs = variance_configs(episodes, limits, eval_every, eval_runs, test_steps, **config)
-    results = dict(zip(limits, train_configs(configs, seeds, n_jobs)))
+    results = dict(zip(limits, train_configs(configs, seeds)))
     policies = [p for T in limits for p in results[T].policies]
     tests = {}
     for greedy in (True, False):
@@ -181,8 +201,10 @@ def _verify_baseline(stored):
 def run_baseline(budget: Budget, out) -> dict:
     """The random policy over many seeded episodes, for 200- and 500-step limits."""
     metrics, arrays = {}, {}
-    for T in LIMITS:
-        lengths = random_baseline(budget.test_episodes, TEST_SEED, max_episode_steps=T).lengths
+    done = run_tasks([task(random_baseline, budget.test_episodes, TEST_SEED, max_episode_steps=T) for T in LIMITS],
+                     "step limits")
+    for T, baseline in zip(LIMITS, done):
+        lengths = baseline.lengths
         metrics[f"limit_{T}"] = episode_stats(lengths)
         arrays[f"lengths_{T}"] = lengths.astype(np.int16)
     np.savez_compressed(out / "baseline.npz", **arrays)
@@ -213,16 +235,17 @@ def _verify_variance(stored):
     return checks
 
 
-_VARIANCE = dict(limits=[200, 500], eval_every=100, eval_runs=5)
 
 
-@study("variance", book=Budget(seeds=30, episodes=500, test_episodes=100, test_steps=500, extra=_VARIANCE),
-       full=Budget(seeds=30, episodes=1000, test_episodes=100, test_steps=500, extra=_VARIANCE),
+@study("variance", book=VarianceBudget(seeds=30, episodes=500, test_episodes=100, test_steps=500, limits=[200, 500],
+                                       eval_every=100, eval_runs=5),
+       full=VarianceBudget(seeds=30, episodes=1000, test_episodes=100, test_steps=500, limits=[200, 500],
+                           eval_every=100, eval_runs=5),
        chapter="ch-rl", verify=_verify_variance)
-def run_variance(budget: Budget, out) -> dict:
+def run_variance(budget: VarianceBudget, out) -> dict:
     """REINFORCE, S seeds per training limit (200, 500): curves, tests, report 002's Table 1 runs."""
-    limits = tuple(budget["limits"])
-    s = variance_study(budget.seeds, limits, budget.episodes, budget["eval_every"], budget["eval_runs"],
+    limits = budget.limits
+    s = variance_study(budget.seeds, limits, budget.episodes, budget.eval_every, budget.eval_runs,
                        budget.test_episodes, budget.test_steps)
     s.save(out)
     metrics = {}
@@ -240,7 +263,7 @@ def run_variance(budget: Budget, out) -> dict:
     if len(budgets) > 1:
         metrics["compare"]["episodes_200_vs_500"] = _ci_dict(agents[budgets[0]], agents[budgets[-1]])
     config = {"reinforce": variance_configs(budget.episodes)[0], "limits": list(limits),
-              "eval_every": budget["eval_every"], "eval_runs": budget["eval_runs"],
+              "eval_every": budget.eval_every, "eval_runs": budget.eval_runs,
               "test_episodes": budget.test_episodes, "test_steps": budget.test_steps, "test_seed": TEST_SEED}
     return {"config": config, "seeds": s.seeds, "metrics": metrics}
 
@@ -256,15 +279,15 @@ def _verify_learning_rate(stored):
                   again, why=PREFIX_WHY)]
 
 
-_LR = dict(learning_rates=[0.01, 0.03])
 
 
-@study("learning_rate", book=Budget(seeds=10, episodes=200, test_episodes=100, test_steps=500, extra=_LR),
-       full=Budget(seeds=30, episodes=500, test_episodes=100, test_steps=500, extra=_LR),
+@study("learning_rate",
+       book=LearningRateBudget(seeds=10, episodes=200, test_episodes=100, test_steps=500, learning_rates=[0.01, 0.03]),
+       full=LearningRateBudget(seeds=30, episodes=500, test_episodes=100, test_steps=500, learning_rates=[0.01, 0.03]),
        chapter="ch-rl", verify=_verify_learning_rate)
-def run_learning_rate(budget: Budget, out) -> dict:
+def run_learning_rate(budget: LearningRateBudget, out) -> dict:
     """Two learning rates, S seeds each: bootstrap CI on the difference of mean test scores."""
-    lrs, seeds = budget["learning_rates"], list(range(budget.seeds))
+    lrs, seeds = budget.learning_rates, list(range(budget.seeds))
     configs = [ReinforceConfig(episodes=budget.episodes, learning_rate=lr, progress=False) for lr in lrs]
     results = train_configs(configs, seeds)
     tests = evaluate_policies([p for r in results for p in r.policies], budget.test_episodes, TEST_SEED,

@@ -14,14 +14,26 @@ for variant i in ``config["variants"]`` order.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..control import search
 from ..control.metrics import upright_time
 from ..params import CartPoleParams
-from ._study import Budget, Check, study
+from ._study import Budget, Check, size, study
+from ._tasks import run_tasks, task
 
 __all__ = ["VARIANTS", "run_variant"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class SwingupBudget(Budget):
+    """swingup_variants' size: the search's horizon."""
+
+    n_macros: int = size()
+    """Macro-steps (constant-force segments) the search plans over."""
+
 
 #: label -> the one change against the package's defaults (mean reward, the blog's gains, depth 4, the bottom)
 VARIANTS = {
@@ -87,14 +99,14 @@ def _verify(stored):
 
 
 @study("swingup_variants", chapter="ch-swingup", verify=_verify,
-       book=Budget(seeds=1, extra={"n_macros": 3}), full=Budget(seeds=1, extra={"n_macros": 25}))
-def run(budget: Budget, out) -> dict:
+       book=SwingupBudget(seeds=1, n_macros=3), full=SwingupBudget(seeds=1, n_macros=25))
+def run(budget: SwingupBudget, out) -> dict:
     """Four swing-ups by search, each with one unstated choice changed."""
-    n_macros = int(budget["n_macros"])
+    n_macros = budget.n_macros
     arrays, metrics = {}, {}
     dt = CartPoleParams.blog().dt
-    for i, (label, change) in enumerate(VARIANTS.items()):
-        r = run_variant(change, n_macros)
+    done = run_tasks([task(run_variant, change, n_macros) for change in VARIANTS.values()], "variants")
+    for i, (label, r) in enumerate(zip(VARIANTS, done)):
         arrays[f"states_{i}"], arrays[f"macros_{i}"] = r.states, r.macro_indices
         metrics[label] = {"upright_from_s": float(upright_time(np.arange(len(r.states)) * dt, r.states)),
                           "max_abs_x": float(np.abs(r.states[:, 0]).max())}

@@ -31,16 +31,36 @@ again, alone, and compares.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import time
 
 import numpy as np
 
 from ..rl import (TEST_SEED, SarsaConfig, SarsaPolicy, evaluate_policies, evaluate_sarsa_greedy,
                   load_sarsa_policies, save_sarsa_policies, train_sarsa, train_sarsa_batched)
-from ._study import Budget, Check, study
+from ._study import Budget, Check, size, study
+from ._tasks import run_tasks, task
 
 __all__ = ["BOOK_FIGURE_10_4", "EXPLORE", "FIG_10_2_ALPHAS", "OPTIMISTIC", "SOLVE", "SWEEP_ALPHAS", "THRESHOLDS",
            "checkpoint_policies", "fig_configs", "solve_configs", "sweep_configs"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class MountainCarBudget(Budget):
+    """sarsa_mountain_car's size: the common sizes, and the episodes after which the cost-to-go is drawn."""
+
+    cost_to_go_episodes: tuple = size("ints")
+    """Snapshots of the learned cost-to-go, after these episodes."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class SarsaSolveBudget(Budget):
+    """The size of a SARSA study with greedy tests during training."""
+
+    every: int = size()
+    """Test the greedy policy every this many episodes."""
+
 
 CHAPTER = "ch-value-based"
 FIG_10_2_ALPHAS = (0.1, 0.2, 0.5)
@@ -53,6 +73,10 @@ SWEEP_ALPHAS = {1: (0.3, 0.45, 0.6, 0.75, 0.9, 1.1, 1.3, 1.6), 2: (0.2, 0.3, 0.4
                 16: (0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)}
 #: A safety cap for the sweep's diverging corners (the book has none; the study counts the capped episodes).
 SWEEP_CAP = 10_000
+#: The sweep runs as this many tasks of interleaved runs; the CartPole variants as this many seed chunks
+#: (a run does not depend on the runs batched with it, so the split changes no result).
+SWEEP_PARTS = 4
+VARIANT_PARTS = 2
 #: What Figure 10.4 and its caption say: an intermediate level of bootstrapping, n = 4, is best.
 BOOK_FIGURE_10_4 = {"best_n": 4}
 
@@ -134,19 +158,24 @@ def _verify_mountain_car(stored):
     return checks
 
 
-@study("sarsa_mountain_car", book=Budget(seeds=5, episodes=100, extra={"cost_to_go_episodes": [1, 12, 104]}),
-       full=Budget(seeds=100, episodes=500, extra={"cost_to_go_episodes": list(COST_TO_GO_EPISODES)}),
+@study("sarsa_mountain_car", book=MountainCarBudget(seeds=5, episodes=100, cost_to_go_episodes=[1, 12, 104]),
+       full=MountainCarBudget(seeds=100, episodes=500, cost_to_go_episodes=COST_TO_GO_EPISODES),
        chapter=CHAPTER, verify=_verify_mountain_car)
-def run_mountain_car(budget: Budget, out) -> dict:
+def run_mountain_car(budget: MountainCarBudget, out) -> dict:
     """Sutton and Barto Figures 10.1-10.3: MountainCar steps per episode, and cost-to-go snapshots."""
     seeds = list(range(budget.seeds))
-    configs = fig_configs(seeds, budget.episodes)
-    results = train_sarsa_batched(configs)
+    configs = fig_configs(seeds, budget.episodes)  # the four curves' runs, curve by curve
+    marks = budget.cost_to_go_episodes
+    S = len(seeds)
+    *curves, long_run = run_tasks([task(train_sarsa_batched, configs[i * S:(i + 1) * S]) for i in range(4)]
+                                  + [task(train_sarsa, SarsaConfig(n=1, alpha=0.5, episodes=max(marks), seed=0,
+                                                                   snapshots=marks))],
+                                  "curves (all seeds in one batch), and the long run of the cost-to-go")
+    results = [r for curve in curves for r in curve]
     lengths = np.stack([r.episode_lengths for r in results]).reshape(4, len(seeds), budget.episodes)
-    marks = tuple(budget["cost_to_go_episodes"])
-    long_run = train_sarsa(SarsaConfig(n=1, alpha=0.5, episodes=max(marks), seed=0, snapshots=marks))
     np.savez_compressed(out / "mountain_car.npz", lengths=lengths.astype(np.int32),
-                        cost_to_go_episodes=np.array(marks), cost_to_go_lengths=long_run.episode_lengths.astype(np.int32),
+                        cost_to_go_episodes=np.array(marks),
+                        cost_to_go_lengths=long_run.episode_lengths.astype(np.int32),
                         **{f"weights_{k}": w for k, w in long_run.snapshots.items()})
     labels = [f"n=1 alpha={a}/8" for a in FIG_10_2_ALPHAS] + ["n=8 alpha=0.3/8"]
     mean = lengths.mean(axis=1)
@@ -175,12 +204,13 @@ def run_sweep(budget: Budget, out) -> dict:
     """Sutton and Barto Figure 10.4: mean steps per episode over the first 50 episodes, against alpha and n."""
     seeds = list(range(budget.seeds))
     configs = sweep_configs(seeds, budget.episodes)
-    # two worker processes (the machine's two cores), alternate runs each: a run does not depend on its company
-    import joblib
-
-    halves = joblib.Parallel(n_jobs=2)(joblib.delayed(train_sarsa_batched)(configs[k::2]) for k in (0, 1))
+    # SWEEP_PARTS tasks of interleaved runs (so that each holds slow and fast ones); a run's result does not
+    # depend on the runs batched with it
+    parts = run_tasks([task(train_sarsa_batched, configs[k::SWEEP_PARTS]) for k in range(SWEEP_PARTS)],
+                      "interleaved batches of runs")
     results = [None] * len(configs)
-    results[0::2], results[1::2] = halves
+    for k, part in enumerate(parts):
+        results[k::SWEEP_PARTS] = part
     n_values = list(SWEEP_ALPHAS)
     lengths = np.stack([r.episode_lengths for r in results]).reshape(len(n_values), 8, len(seeds), budget.episodes)
     capped = np.stack([~r.terminated for r in results]).reshape(lengths.shape).sum(axis=(2, 3))
@@ -222,7 +252,8 @@ def run_cap(budget: Budget, out) -> dict:
     """MountainCar with optimistic weights: no step limit, MountainCar-v0's 200-step cap bootstrapped or as terminal."""
     seeds = list(range(budget.seeds))
     groups = cap_configs(seeds, budget.episodes)
-    results = {label: train_sarsa_batched(cfgs) for label, cfgs in groups.items()}
+    results = dict(zip(groups, run_tasks([task(train_sarsa_batched, cfgs) for cfgs in groups.values()],
+                                         "variants (all seeds in one batch)")))
     lengths = np.stack([[r.episode_lengths for r in rs] for rs in results.values()])
     reached = np.stack([[r.terminated for r in rs] for rs in results.values()])
     tests = np.stack([greedy_test([r.policy for r in rs], budget.test_episodes) for rs in results.values()])
@@ -255,6 +286,15 @@ def solve_one(env_id, seeds, episodes, every, test_episodes, **changes) -> dict:
     return {"returns": np.stack([r.episode_returns for r in results]), "marks": np.array(marks), "tests": tests,
             "policies": [r.policy for r in results],
             "seconds": {"training": round(trained - start, 1), "testing": round(time.perf_counter() - trained, 1)}}
+
+
+def join_solved(parts) -> dict:
+    """One :func:`solve_one` result from its results on consecutive chunks of the seeds (seconds summed)."""
+    if any(not np.array_equal(p["marks"], parts[0]["marks"]) for p in parts):
+        raise ValueError("the parts were tested at different checkpoints")
+    return {"returns": np.concatenate([p["returns"] for p in parts]), "marks": parts[0]["marks"],
+            "tests": np.concatenate([p["tests"] for p in parts]), "policies": [q for p in parts for q in p["policies"]],
+            "seconds": {k: round(sum(p["seconds"][k] for p in parts), 1) for k in ("training", "testing")}}
 
 
 def episodes_to_threshold(marks, tests, threshold) -> list:
@@ -293,26 +333,23 @@ def _verify_solve(stored):
     return checks
 
 
-@study("sarsa_solve", book=Budget(seeds=2, episodes=50, test_episodes=10, extra={"every": 25}),
-       full=Budget(seeds=10, episodes=500, test_episodes=100, extra={"every": 50}), chapter=CHAPTER,
+@study("sarsa_solve", book=SarsaSolveBudget(seeds=2, episodes=50, test_episodes=10, every=25),
+       full=SarsaSolveBudget(seeds=10, episodes=500, test_episodes=100, every=50), chapter=CHAPTER,
        verify=_verify_solve)
-def run_solve(budget: Budget, out) -> dict:
+def run_solve(budget: SarsaSolveBudget, out) -> dict:
     """One SARSA, three environments: greedy tests every few episodes, episodes to each threshold per seed."""
     seeds = list(range(budget.seeds))
     metrics = {}
-    # one worker process per environment: a run's result, training and test, depends neither on its company nor
-    # on its process
-    import joblib
-
-    done = joblib.Parallel(n_jobs=len(THRESHOLDS))(
-        joblib.delayed(solve_one)(env_id, seeds, budget.episodes, budget["every"], budget.test_episodes)
-        for env_id in THRESHOLDS)
+    # one task per environment: a run's result, training and test, depends neither on its company nor on its
+    # process
+    done = run_tasks([task(solve_one, env_id, seeds, budget.episodes, budget.every, budget.test_episodes)
+                      for env_id in THRESHOLDS], "environments (all seeds in one batch)")
     for (env_id, threshold), arrays in zip(THRESHOLDS.items(), done):
         metrics[env_id] = store_solve(out, env_id, arrays, threshold)
         final = np.asarray(metrics[env_id]["final_test_mean"])
         metrics[env_id]["final_fraction_at_threshold"] = float(np.mean(final >= threshold))
     config = {"solve": {k: dict(v, episodes=budget.episodes or v["episodes"]) for k, v in SOLVE.items()},
-              "every": budget["every"], "test_episodes": budget.test_episodes, "test_seed": TEST_SEED,
+              "every": budget.every, "test_episodes": budget.test_episodes, "test_seed": TEST_SEED,
               "thresholds": THRESHOLDS}
     return {"config": config, "seeds": seeds, "metrics": metrics}
 
@@ -325,8 +362,8 @@ EXPLORE = {"CartPole-v1": dict(epsilon=0.1, epsilon_decay=0.995)}
 #: ... or with optimistic initial values: q-hat starts at 100 for every state and action, above any discounted
 #: return of the task (at most (1 - 0.99^500) / (1 - 0.99) = 99.3), as zero weights are for MountainCar's -1 a step.
 OPTIMISTIC = {"CartPole-v1": dict(initial_value=100.0)}
-_VARIANT_BUDGETS = dict(book=Budget(seeds=2, episodes=50, test_episodes=10, extra={"every": 25}),
-                        full=Budget(seeds=10, episodes=500, test_episodes=100, extra={"every": 50}))
+_VARIANT_BUDGETS = dict(book=SarsaSolveBudget(seeds=2, episodes=50, test_episodes=10, every=25),
+                        full=SarsaSolveBudget(seeds=10, episodes=500, test_episodes=100, every=50))
 
 
 def final_policy_check(stored, env_id, episodes=5) -> Check:
@@ -350,22 +387,25 @@ def _verify_variant(stored, changes, label):
 
 def _run_variant(budget, out, changes) -> dict:
     seeds = list(range(budget.seeds))
-    arrays = solve_one("CartPole-v1", seeds, budget.episodes, budget["every"], budget.test_episodes, **changes)
+    chunks = [c.tolist() for c in np.array_split(seeds, min(VARIANT_PARTS, len(seeds)))]
+    parts = run_tasks([task(solve_one, "CartPole-v1", c, budget.episodes, budget.every, budget.test_episodes,
+                            **changes) for c in chunks], "seed chunks")
+    arrays = join_solved(parts)
     metrics = store_solve(out, "CartPole-v1", arrays, THRESHOLDS["CartPole-v1"])
     return {"config": {"solve": dict(SOLVE["CartPole-v1"], **changes, episodes=budget.episodes),
-                       "every": budget["every"], "test_episodes": budget.test_episodes, "test_seed": TEST_SEED},
+                       "every": budget.every, "test_episodes": budget.test_episodes, "test_seed": TEST_SEED},
             "seeds": seeds, "metrics": metrics}
 
 
 @study("sarsa_cartpole_explore", **_VARIANT_BUDGETS, chapter=CHAPTER,
        verify=lambda stored: _verify_variant(stored, EXPLORE["CartPole-v1"], "with exploration"))
-def run_explore(budget: Budget, out) -> dict:
+def run_explore(budget: SarsaSolveBudget, out) -> dict:
     """sarsa_solve's CartPole with epsilon-greedy exploration (EXPLORE): do the stuck seeds get unstuck?"""
     return _run_variant(budget, out, EXPLORE["CartPole-v1"])
 
 
 @study("sarsa_cartpole_optimistic", **_VARIANT_BUDGETS, chapter=CHAPTER,
        verify=lambda stored: _verify_variant(stored, OPTIMISTIC["CartPole-v1"], "with optimistic initial values"))
-def run_optimistic(budget: Budget, out) -> dict:
+def run_optimistic(budget: SarsaSolveBudget, out) -> dict:
     """sarsa_solve's CartPole with optimistic initial values (OPTIMISTIC) and no exploration."""
     return _run_variant(budget, out, OPTIMISTIC["CartPole-v1"])

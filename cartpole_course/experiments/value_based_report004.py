@@ -31,16 +31,28 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..rl import SarsaConfig, train_sarsa, train_sarsa_batched
 from ..rl.sarsa_neural import train_neural
-from ._study import Budget, Check, study
+from ._study import Budget, Check, size, study
+from ._tasks import run_tasks, task
 from .value_based import SARSA_WHY, SOLVE
 
 __all__ = ["FAILURE", "HYPOTHESES", "hypothesis_config", "train_neural"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Report004Budget(Budget):
+    """sarsa_report004's size: the tile-coded runs' sizes, and the neural SARSA's."""
+
+    neural_seeds: int = size()
+    """Seeds of the neural-network SARSA (slow)."""
+    neural_episodes: int = size()
+    """Training episodes of each neural run."""
+
 
 #: What report 004 saw, as a mean training return over the last 50 episodes: at most this is "their failure".
 FAILURE = {"CartPole-v1": 50.0, "MountainCar-v0": -195.0, "Acrobot-v1": -290.0}
@@ -90,10 +102,10 @@ def _verify(stored):
                   a["returns"][row, 0, :10], again, why=SARSA_WHY)]
 
 
-@study("sarsa_report004", book=Budget(seeds=2, episodes=30, extra={"neural_seeds": 1, "neural_episodes": 10}),
-       full=Budget(seeds=2, episodes=100, extra={"neural_seeds": 1, "neural_episodes": 30}),
+@study("sarsa_report004", book=Report004Budget(seeds=2, episodes=30, neural_seeds=1, neural_episodes=10),
+       full=Report004Budget(seeds=2, episodes=100, neural_seeds=1, neural_episodes=30),
        chapter="ch-value-based", verify=_verify)
-def run_report004(budget: Budget, out) -> dict:
+def run_report004(budget: Report004Budget, out) -> dict:
     """Report 004's SARSA settings, one at a time, on our working SARSA: which alone reproduces its failure?"""
     seeds = list(range(budget.seeds))
     E = budget.episodes
@@ -102,12 +114,10 @@ def run_report004(budget: Budget, out) -> dict:
     neural_rows = [f"{env_id}/neural" for env_id in FAILURE]
     # the slowest first (the networks, then the 100 tilings), over a few processes; the results do not
     # depend on the order or the number of processes
-    jobs = [("neural", row, [s], budget["neural_episodes"]) for row in neural_rows
-            for s in range(budget["neural_seeds"])]
+    jobs = [("neural", row, [s], budget.neural_episodes) for row in neural_rows
+            for s in range(budget.neural_seeds)]
     jobs += sorted([("linear", row, seeds, E) for row in rows], key=lambda job: "tilings" not in job[1])
-    import joblib
-
-    done = joblib.Parallel(n_jobs=3)(joblib.delayed(_run_group)(*job) for job in jobs)
+    done = run_tasks([task(_run_group, *job) for job in jobs], "rows (the neural ones one per seed)")
     parts, timing = {}, {}
     for (kind, row, _, _), (returns_, seconds) in zip(jobs, done):
         parts.setdefault(row, []).append(returns_)
@@ -130,7 +140,7 @@ def run_report004(budget: Budget, out) -> dict:
         last = r[:, -50:].mean(axis=1)
         metrics["last_50"][row] = {"mean": float(last.mean()), "per_seed": last.tolist(),
                                    "failure": bool(np.all(last <= FAILURE[env_id]))}
-    config = {"rows": rows, "neural_rows": neural_rows, "episodes": E, "neural_episodes": budget["neural_episodes"],
+    config = {"rows": rows, "neural_rows": neural_rows, "episodes": E, "neural_episodes": budget.neural_episodes,
               "hypotheses": {k: {"theirs": v[0], "ours": v[1], "fields": v[2]} for k, v in HYPOTHESES.items()},
               "solve": SOLVE}
     return {"config": config, "seeds": seeds, "metrics": metrics}
