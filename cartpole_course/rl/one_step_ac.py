@@ -36,39 +36,22 @@ import torch
 from .batched import check_seeds
 from .nets import sample_actions
 from .runtime import progress_bar, torch_threads
-from .stacked import GymEnvs, MaskedAdam, PGResult, check_pg_config, run_evaluations, stacked_pair
+from .stacked import GymEnvs, MaskedAdam, PGConfig, PGResult, run_evaluations, stacked_pair
 
 __all__ = ["OneStepACConfig", "train", "train_one_step_ac"]
 
 
 # ---------------------------------------------------------------- config
 @dataclass
-class OneStepACConfig:
-    """Everything a one-step actor-critic run depends on (defaults: report 004 on CartPole-v1)."""
+class OneStepACConfig(PGConfig):
+    """Everything a one-step actor-critic run depends on (defaults: report 004 on CartPole-v1).
 
-    env_id: str = "CartPole-v1"
-    """A Gymnasium environment with discrete actions: "CartPole-v1" or "Acrobot-v1" in report 004."""
-    seed: int = 0
-    """Seeds the initial weights, the actions and the episodes (>= 0); train(seeds=...) runs several."""
-    episodes: int = 500
-    """Training episodes per seed."""
-    gamma: float = 0.99
-    """Discount factor, in (0, 1]."""
+    The fields report 004's agents share are :class:`~cartpole_course.rl.stacked.PGConfig`'s
+    (env_id, seed, episodes, gamma, hidden, eval_every, eval_episodes, torch_threads, progress).
+    """
+
     learning_rate: float = 0.005
     """Adam's step size for actor and critic (report 004: 0.005 on CartPole, 0.001 on Acrobot)."""
-    hidden: tuple = (128, 128)
-    """Hidden ReLU layers of the actor and of the critic (report 004's width study: (10, 10), (20, 20))."""
-    eval_every: int = 0
-    """Test each seed's policy every this many episodes with the one evaluator (0: never)."""
-    eval_episodes: int = 10
-    """Episodes per test."""
-    torch_threads: int | None = 1
-    """torch threads while training."""
-    progress: bool | None = None
-    """tqdm progress bar: True, False, or None for automatic."""
-
-    def __post_init__(self):
-        check_pg_config(self, "OneStepACConfig")
 
 
 # -------------------------------------------------------------- networks

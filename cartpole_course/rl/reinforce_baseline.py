@@ -37,43 +37,29 @@ from .evaluate import TEST_SEED, evaluate_policies
 from .nets import sample_actions
 from .returns import reward_to_go
 from .runtime import progress_bar, torch_threads
-from .stacked import GymEnvs, MaskedAdam, PGResult, check_pg_config, run_evaluations, stacked_pair
+from .stacked import GymEnvs, MaskedAdam, PGConfig, PGResult, run_evaluations, stacked_pair
 
 __all__ = ["ReinforceBaselineConfig", "gradient_samples", "train", "train_reinforce_baseline"]
 
 
 # ---------------------------------------------------------------- config
 @dataclass
-class ReinforceBaselineConfig:
-    """Everything a REINFORCE-with-baseline run depends on (defaults: report 004 on CartPole-v1)."""
+class ReinforceBaselineConfig(PGConfig):
+    """Everything a REINFORCE-with-baseline run depends on (defaults: report 004 on CartPole-v1).
 
-    env_id: str = "CartPole-v1"
-    """A Gymnasium environment with discrete actions: "CartPole-v1" or "Acrobot-v1" in report 004."""
-    seed: int = 0
-    """Seeds the initial weights, the actions and the episodes (>= 0); train(seeds=...) runs several."""
-    episodes: int = 500
-    """Training episodes per seed."""
-    gamma: float = 0.99
-    """Discount factor, in (0, 1]."""
+    The fields report 004's agents share are :class:`~cartpole_course.rl.stacked.PGConfig`'s
+    (env_id, seed, episodes, gamma, hidden, eval_every, eval_episodes, torch_threads, progress).
+    """
+
     learning_rate: float = 0.01
     """Adam's step size for the policy and the baseline (report 004: 0.01)."""
-    hidden: tuple = (128, 128)
-    """Hidden ReLU layers of the policy and of the baseline."""
     baseline: bool = True
     """Subtract the learned baseline v(s_t) from G_t (False: plain REINFORCE, same policy network)."""
     per_step_updates: bool = True
     """One Adam step per time step, in order (Algorithm 2); False: one step per episode on the summed loss."""
-    eval_every: int = 0
-    """Test each seed's policy every this many episodes with the one evaluator (0: never)."""
-    eval_episodes: int = 10
-    """Episodes per test."""
-    torch_threads: int | None = 1
-    """torch threads while training."""
-    progress: bool | None = None
-    """tqdm progress bar: True, False, or None for automatic."""
 
     def __post_init__(self):
-        check_pg_config(self, "ReinforceBaselineConfig")
+        super().__post_init__()
         for name in ("baseline", "per_step_updates"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise TypeError(f"ReinforceBaselineConfig.{name} must be True or False, got {getattr(self, name)!r}")

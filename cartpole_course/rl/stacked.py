@@ -31,7 +31,8 @@ from .actor_critic import MLPPolicy, ValueNetwork
 from .nets import stacked_linear
 from .evaluate import TEST_SEED, evaluate_policies
 
-__all__ = ["GymEnvs", "MaskedAdam", "PGResult", "StackedMLP", "check_pg_config", "run_evaluations", "stacked_pair"]
+__all__ = ["GymEnvs", "MaskedAdam", "PGConfig", "PGResult", "StackedMLP", "check_pg_config", "run_evaluations",
+           "stacked_pair"]
 
 
 class StackedMLP(nn.Module):
@@ -259,6 +260,40 @@ def check_pg_config(cfg, cls_name: str) -> None:
     cfg.hidden = tuple(int(h) for h in sizes)
     if cfg.env_id not in gymnasium.registry:
         raise ValueError(f"{cls_name}.env_id: unknown Gymnasium environment {cfg.env_id!r}")
+
+
+@dataclass
+class PGConfig:
+    """What report 004's two policy-gradient agents share (one-step actor-critic, REINFORCE with baseline).
+
+    Each agent's config (:class:`~cartpole_course.rl.one_step_ac.OneStepACConfig`,
+    :class:`~cartpole_course.rl.reinforce_baseline.ReinforceBaselineConfig`)
+    adds its own step size and fields.
+    """
+
+    env_id: str = "CartPole-v1"
+    """A Gymnasium environment with discrete actions: "CartPole-v1" or "Acrobot-v1" in report 004."""
+    seed: int = 0
+    """Seeds the initial weights, the actions and the episodes (>= 0); train(seeds=...) runs several."""
+    episodes: int = 500
+    """Training episodes per seed."""
+    gamma: float = 0.99
+    """Discount factor, in (0, 1]."""
+    learning_rate: float = 0.005
+    """Adam's step size."""
+    hidden: tuple = (128, 128)
+    """Hidden ReLU layers of each network."""
+    eval_every: int = 0
+    """Test each seed's policy every this many episodes with the one evaluator (0: never)."""
+    eval_episodes: int = 10
+    """Episodes per test."""
+    torch_threads: int | None = 1
+    """torch threads while training."""
+    progress: bool | None = None
+    """tqdm progress bar: True, False, or None for automatic."""
+
+    def __post_init__(self):
+        check_pg_config(self, type(self).__name__)
 
 
 @dataclass
