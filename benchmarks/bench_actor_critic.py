@@ -54,8 +54,8 @@ def _since(t):
 def _warm_policy(seed):
     """The stored stabilised policy of seed ``seed`` (balances to depth 1000), or None."""
     try:
-        from cartpole_course.experiments import load_results
-        from cartpole_course.experiments.actor_critic import stored_runs
+        from cartpole_course.studies import load_results
+        from cartpole_course.stored import actor_critic_runs as stored_runs
 
         runs = stored_runs(load_results("ac_blog"), "stabilised")
         return runs["policies"][seed], runs["values"][seed]

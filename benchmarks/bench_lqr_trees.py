@@ -1,6 +1,6 @@
 """Benchmark: the LQR-tree chapter's build, the tree policy's basin map, and batched falsification.
 
-1. Building the chapter's tree (``cartpole_course.experiments.lqr_trees.BUILD``), wall and CPU time
+1. Building the chapter's tree (``cartpole_course.studies.lqr_trees.BUILD``), wall and CPU time
    (goal: at most 3 minutes on the course's 2-core machine).
 2. The tree policy's 101 x 101 x 500-step basin map (goal: at most 5 s), beside the clamped LQR's
    map in the same process (the reference: the cheapest policy there is).
@@ -24,8 +24,8 @@ import numpy as np  # noqa: E402
 
 from cartpole_course import linear_policy  # noqa: E402
 from cartpole_course.basins import basin_of_attraction  # noqa: E402
-from cartpole_course.experiments import load_results  # noqa: E402
-from cartpole_course.experiments.lqr_trees import BUILD, FORCE_LIMIT, PARAMS, REGION, blog_gain, grid  # noqa: E402
+from cartpole_course.studies import load_results  # noqa: E402
+from cartpole_course.studies.lqr_trees import BUILD, FORCE_LIMIT, PARAMS, REGION, blog_gain, grid  # noqa: E402
 from cartpole_course.lqr_trees import LQRTree, build_tree  # noqa: E402
 from cartpole_course.lqr_trees_build import run_tree  # noqa: E402
 

@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from cartpole_course.experiments.value_based import sweep_configs
+from cartpole_course.studies.value_based import sweep_configs
 from cartpole_course.rl import TileCoder, train_sarsa, train_sarsa_batched
 
 

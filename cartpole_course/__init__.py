@@ -17,8 +17,9 @@ contract is in ``.importlinter``, checked by ``make test``)::
     control/     Part II: lqr, lqr_design, margins, lyapunov, pfl, energy, mpc, search, basins, metrics
     rl/          Part III: the vector environment, the one evaluator, the learners
     lqr_trees/   the LQR-trees chapter: tree, build, tvlqr, plan, reach, energy, variant
+    stored/      the stored studies read back: one reader per layout (for verifies and chapters)
     compare/     Part IV: the arena, its contestants and measures
-    experiments/ the stored studies (results/) and their checks
+    studies/     the full-size studies (results/): their budgets, tasks, runners and verifies
     course/      the course's machinery: exercisegen, checks, grade, prebuild, exectimes, chapters
 
 The names of before the split (``cartpole_course.lqr``, ``cartpole_course.checks``,

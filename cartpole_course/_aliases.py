@@ -31,6 +31,7 @@ MOVED = {
     **{f"lqr_trees_{m}": f"lqr_trees.{m}" for m in ("build", "tvlqr", "plan", "energy", "reach", "variant")},
     **{m: f"course.{m}" for m in ("exercisegen", "grade", "prebuild", "exectimes", "checks", "chapters")},
     "compare.linear": "control.quadratic_task",  # the LQR task the linear learners and Part IV share
+    "experiments": "studies",  # results/*/summary.json records `python -m cartpole_course.experiments NAME --full`
 }
 
 

@@ -3,7 +3,7 @@
 A stored study is a folder ``results/NAME/`` with ``summary.json`` (the command,
 commit, machine, budget, seeds and metrics) and small files (``.npz`` arrays,
 networks). This module only *reads* them; the studies that write them are in
-:mod:`cartpole_course.experiments`. It imports nothing but numpy, so a checker
+:mod:`cartpole_course.studies`. It imports nothing but numpy, so a checker
 or a chapter can read a stored study without importing the studies (and torch).
 
 Where the folder is found (:func:`results_root`), first match wins:
@@ -38,7 +38,7 @@ ENV = "CARTPOLE_COURSE_RESULTS"
 #: The repository's (or the handout's) results folder, next to the package.
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 
-#: Every study the package registers (``python -m cartpole_course.experiments --list``). Kept here, in
+#: Every study the package registers (``python -m cartpole_course.studies --list``). Kept here, in
 #: the low layer, so that an unknown name is refused at once, before the studies (and torch) are
 #: imported; tests/test_results.py checks that it equals the registry.
 STUDY_NAMES = (
@@ -101,7 +101,7 @@ class StoredStudy:
         file = self.path / "summary.json"
         if not file.exists():
             raise FileNotFoundError(
-                f"no stored results at {self.path}: run `python -m cartpole_course.experiments "
+                f"no stored results at {self.path}: run `python -m cartpole_course.studies "
                 f"{self.path.name} --full`, or point {ENV} at a folder that holds {self.path.name}/")
         try:
             self.summary = json.loads(file.read_text(encoding="utf-8"))

@@ -72,7 +72,7 @@ def test_three_agent_range_is_seeded_and_central():
 
 
 def test_reward_claims_cannot_test_long_training_on_a_short_budget():
-    from cartpole_course.experiments import Budget
+    from cartpole_course.studies import Budget
 
     per_run = {"learned_at": [101, 101], "test_return": [300.0, 320.0], "test_length": [500, 500],
                "median_distance": [0.3, 0.2]}
@@ -105,7 +105,7 @@ def test_plot_trace_draws_x_and_the_checkpoints(checkpoints):
 
 # ------------------------------------------------- chapter helpers: tables as text, plots
 def _fake_study(seeds=4, episodes=60, limits=(200, 500)):
-    from cartpole_course.experiments.rl_basics import VarianceStudy
+    from cartpole_course.stored import VarianceStudy
 
     rng = np.random.default_rng(0)
     returns = {T: rng.uniform(10, T, size=(seeds, episodes)) for T in limits}
@@ -171,7 +171,7 @@ def test_plot_run_histograms_one_line_per_run_and_the_band():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from cartpole_course.experiments.rewards import X_BINS
+    from cartpole_course.studies.rewards import X_BINS
 
     fig, ax = plt.subplots()
     ch_rewards.plot_run_histograms(ax, np.ones((3, X_BINS.size - 1)), target=1.0)

@@ -5,7 +5,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from cartpole_course.chapters import value_based as vb
-from cartpole_course.experiments.value_based_report004 import FAILURE
+from cartpole_course.studies.value_based_report004 import FAILURE
 
 
 def _report004(base=None, theirs=-500.0):

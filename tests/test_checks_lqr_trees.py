@@ -41,7 +41,7 @@ def shrink_levels_ok(rho, nodes, values, left, success, entry_step):
 
 def _picture():
     """The exercise's picture: entry nodes (theta wrapped, theta_dot) and their time-to-go (s)."""
-    from cartpole_course.experiments import load_results
+    from cartpole_course.studies import load_results
     from cartpole_course.lqr_trees import LQRTree
 
     tree = LQRTree.load(load_results("lqr_trees").file("tree.npz"))

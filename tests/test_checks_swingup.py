@@ -215,7 +215,7 @@ def test_the_exercise_quotes_the_times_computed_now():
 def test_the_swing_up_case_is_well_conditioned():
     """Exercise 6.5's answer is the same on any CPU: every decision of its run wins by far more than rounding,
     and references moved by 1e-9 give the same run (a near-tie would flip on another machine)."""
-    from cartpole_course.experiments.swingup import decision_margin
+    from cartpole_course.studies.swingup import decision_margin
 
     params = CartPoleParams.blog()
     extra = np.asarray(swingup_checks.SWING_UP_CASE["extra_reference"], dtype=float)

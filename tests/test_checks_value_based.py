@@ -7,7 +7,7 @@ from checker_contract import checker_contract, stub  # noqa: F401
 from cartpole_course import checks
 from cartpole_course.checks import CheckFailed
 from cartpole_course.checks import value_based as vb_checks
-from cartpole_course.experiments import RESULTS
+from cartpole_course.studies import RESULTS
 
 
 # ------------------------------------------------------------ correct answers
@@ -136,7 +136,7 @@ CASES = [
 # 10.4 and 11.5 read stored studies (results/): their cases join when those are stored
 if (RESULTS / "sarsa_mountain_car" / "summary.json").exists():
     def cost_ok():  # from the stored weights and the tile coder (SarsaPolicy's methods are 10.4's blocked answers)
-        from cartpole_course.experiments import load_results
+        from cartpole_course.studies import load_results
         from cartpole_course.rl import SarsaConfig
 
         w = load_results("sarsa_mountain_car").arrays("mountain_car")["weights_104"]

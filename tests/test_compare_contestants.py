@@ -103,7 +103,7 @@ def test_report004_agents_come_from_pg_cartpole():
 def test_without_part_iv_tree_the_lqr_trees_chapter_tree_plays_and_says_so(tmp_path):
     import shutil
 
-    from cartpole_course.experiments import RESULTS
+    from cartpole_course.studies import RESULTS
 
     (tmp_path / "lqr_trees").mkdir()
     shutil.copy(RESULTS / "lqr_trees" / "tree.npz", tmp_path / "lqr_trees" / "tree.npz")
@@ -114,7 +114,7 @@ def test_without_part_iv_tree_the_lqr_trees_chapter_tree_plays_and_says_so(tmp_p
 
 def test_sarsa_plays_the_stored_final_weights_of_its_study():
     from cartpole_course.compare.contestants import SARSA_STUDY
-    from cartpole_course.experiments import load_results
+    from cartpole_course.studies import load_results
     from cartpole_course.rl import TEST_SEED, evaluate_policies
 
     built, missing = build_contestants(names=["n-step SARSA"])
@@ -133,7 +133,7 @@ def test_a_diverged_seed_is_left_out_and_named(tmp_path):
 
     import torch
 
-    from cartpole_course.experiments import RESULTS, load_results
+    from cartpole_course.studies import RESULTS, load_results
 
     stored = load_results("ac_blog")
     key = stored.summary["config"]["configs"]["vanilla"]["key"]
@@ -168,7 +168,7 @@ def test_rows_without_playable_weights_say_why(tmp_path):
     import shutil
 
     from cartpole_course.compare.contestants import SARSA_STUDY
-    from cartpole_course.experiments import RESULTS
+    from cartpole_course.studies import RESULTS
 
     # a SARSA study stored before the studies kept their weights
     shutil.copytree(RESULTS / SARSA_STUDY, tmp_path / SARSA_STUDY)

@@ -5,8 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cartpole_course.experiments import Budget, StoredStudy, get_study, run_study
-from cartpole_course.experiments import rewards as rx
+from cartpole_course.studies import Budget, StoredStudy, get_study, run_study
+from cartpole_course.studies import rewards as rx
 
 TINY = {name: Budget(2, 5, 40, 3, 60) for name in rx.SPECS}
 
@@ -79,7 +79,7 @@ def test_unknown_study_is_refused():
 
 
 def test_slide_study_stores_what_the_chapter_reads_and_verifies(tmp_path, monkeypatch):
-    from cartpole_course.experiments import _study
+    from cartpole_course.studies import _study
 
     spec = get_study("slide")
     monkeypatch.setitem(_study._REGISTRY, "slide", dataclasses.replace(spec, book=TINY["slide"]))

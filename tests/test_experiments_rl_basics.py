@@ -1,10 +1,10 @@
-"""cartpole_course.experiments.rl_basics: the RL chapter's studies, on tiny budgets."""
+"""cartpole_course.studies.rl_basics: the RL chapter's studies, on tiny budgets."""
 
 import numpy as np
 import pytest
 
-from cartpole_course.experiments import Budget, StoredStudy, get_study, run_study
-from cartpole_course.experiments import rl_basics as rb
+from cartpole_course.studies import Budget, StoredStudy, get_study, run_study
+from cartpole_course.studies import rl_basics as rb
 from cartpole_course.rl import TEST_SEED, ReinforceConfig, evaluate_policies, random_baseline, train, train_batched
 
 TINY = dict(n_seeds=3, limits=(20, 50), episodes=6, eval_every=3, eval_runs=2, test_episodes=4, test_steps=50)
@@ -71,7 +71,7 @@ def test_variance_study_stores_and_loads_exactly(tiny_study, tmp_path):
 
 def test_train_configs_same_in_parallel():
     cfgs = [ReinforceConfig(episodes=3, max_episode_steps=30), ReinforceConfig(episodes=3, max_episode_steps=60)]
-    from cartpole_course.experiments._tasks import running_on
+    from cartpole_course.studies._tasks import running_on
 
     serial = rb.train_configs(cfgs, [0, 1])
     with running_on(2):  # one task per configuration, on two processes
@@ -105,7 +105,7 @@ def test_baseline_study_writes_its_numbers_and_verifies(tmp_path):
 def test_learning_rate_study_at_a_toy_size(tmp_path, monkeypatch):
     import dataclasses
 
-    from cartpole_course.experiments import _study
+    from cartpole_course.studies import _study
 
     spec = get_study("learning_rate")
     toy = spec.book.replace(seeds=2, episodes=8, test_episodes=3, test_steps=60, learning_rates=[0.01, 0.05])

@@ -113,7 +113,7 @@ def test_the_handout_ships_only_the_listed_stored_files_unchanged(tmp_path):
 
 def test_a_missing_stored_study_stops_the_handout_and_keeps_the_last_one(tmp_path):
     out = exercisegen.handout(ROOT / "exercises", tmp_path / "handout", log=lambda *a: None)
-    with pytest.raises(FileNotFoundError, match=r"the handout needs .*summary\.json.*experiments \w+ --full"):
+    with pytest.raises(FileNotFoundError, match=r"the handout needs .*summary\.json.*studies \w+ --full"):
         exercisegen.handout(ROOT / "exercises", out, results=tmp_path / "empty", log=lambda *a: None)
     assert (out / "student").is_dir() and (out / "results").is_dir()
 

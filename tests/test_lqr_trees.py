@@ -161,7 +161,7 @@ def test_policy_follows_successors_and_restarts_for_a_new_rollout(small_tree):
 
 
 def test_policy_hands_states_in_the_goal_funnel_to_the_goal(small_tree):
-    from cartpole_course.experiments import RESULTS
+    from cartpole_course.studies import RESULTS
 
     # the arena's tree: near upright, select() prefers a branch node for about half of Gymnasium's starts
     tree = LQRTree.load(RESULTS / "lqr_tree_arena" / "tree.npz")

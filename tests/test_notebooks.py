@@ -76,7 +76,7 @@ def executed_chapter(src: Path):
     return None
 
 
-from cartpole_course.experiments._study import ARITHMETIC_VARIABLES as ARITHMETIC  # noqa: E402
+from cartpole_course.studies._study import ARITHMETIC_VARIABLES as ARITHMETIC  # noqa: E402
 
 
 def run_nbval(notebook: Path, timeout: int = 900, block_references: bool = False, arithmetic=None) -> None:

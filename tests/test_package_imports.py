@@ -86,3 +86,16 @@ def test_an_old_command_runs_the_moved_module():
     out = subprocess.run([sys.executable, "-m", "cartpole_course.grade", "--help"], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0 and "usage: python -m cartpole_course.grade" in out.stdout
+
+
+def test_the_stored_studies_old_command_still_runs():
+    """results/*/summary.json records `python -m cartpole_course.experiments NAME --full`: it still runs."""
+    import subprocess
+
+    import cartpole_course.experiments._study as old
+    import cartpole_course.studies._study as new
+
+    assert old is new
+    out = subprocess.run([sys.executable, "-m", "cartpole_course.experiments", "--list"], capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0 and "lqr_learning" in out.stdout and "full:" in out.stdout

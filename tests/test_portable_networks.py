@@ -2,7 +2,7 @@
 
 ``cartpole_course.rl.io`` writes format 2 (a numpy ``.npz`` of the weights with
 a JSON ``header``); the studies stored as torch files were rewritten by
-``python -m cartpole_course.experiments NAME --migrate-networks``.
+``python -m cartpole_course.studies NAME --migrate-networks``.
 """
 
 import json
@@ -137,7 +137,7 @@ def test_a_converted_old_file_holds_the_original_weights(tmp_path):
 def test_migration_converts_a_stored_study_and_seals_it_again(tmp_path):
     import shutil
 
-    from cartpole_course.experiments._migrate import migrate_networks
+    from cartpole_course.studies._migrate import migrate_networks
 
     nets = _nets()[:2]
     entry = lambda n: {"class": type(n).__name__, "spec": n.spec(), "state_dict": n.state_dict()}  # noqa: E731
@@ -146,7 +146,7 @@ def test_migration_converts_a_stored_study_and_seals_it_again(tmp_path):
     summary = json.loads((study / "summary.json").read_text())
     (study / "policies.npz").unlink()
     torch.save({"format": 1, "groups": {"biased": [entry(n) for n in nets]}}, study / "policies.pt")
-    from cartpole_course.experiments._study import seal
+    from cartpole_course.studies._study import seal
 
     before = seal(summary, study)   # as it was stored: the torch file, sealed (later, by --seal)
     before["integrity"]["sealed_later"] = summary["integrity"]["sealed_later"]
@@ -160,7 +160,7 @@ def test_migration_converts_a_stored_study_and_seals_it_again(tmp_path):
     assert after["integrity"]["summary"] == before["integrity"]["summary"]   # nothing else changed
     migrated = stored.summary["integrity"]["migrated"]
     assert migrated["files"] == {"policies.pt": "policies.npz"} and migrated["bit_exact"] is True
-    assert migrated["command"] == "python -m cartpole_course.experiments biased --migrate-networks"
+    assert migrated["command"] == "python -m cartpole_course.studies biased --migrate-networks"
     assert "sealed_later" in stored.summary["integrity"]
     for a, b in zip(load_policies(study / "policies.npz", "biased"), nets):
         assert all(_bits(t) == _bits(b.state_dict()[k]) for k, t in a.state_dict().items())
@@ -171,7 +171,7 @@ def test_migration_converts_a_stored_study_and_seals_it_again(tmp_path):
 def test_migration_refuses_a_study_whose_files_were_edited(tmp_path):
     import shutil
 
-    from cartpole_course.experiments._migrate import migrate_networks
+    from cartpole_course.studies._migrate import migrate_networks
 
     shutil.copytree(RESULTS / "biased", tmp_path / "biased")
     torch.save({"format": 1, "groups": {}}, tmp_path / "biased" / "policies.pt")   # not in the digests

@@ -4,7 +4,7 @@ A study's ``verify`` first checks the stored files against the SHA-256 digests
 in ``summary.json`` (so an edited number anywhere fails), then trains or
 simulates part of the study again (seed 0's first episodes, the first rounds
 of a tree, the stored policy of run 0 on a few test episodes) and compares by
-the rule each quantity allows on any machine (:class:`~cartpole_course.experiments.Check`):
+the rule each quantity allows on any machine (:class:`~cartpole_course.studies.Check`):
 exactly for discrete results that rounding cannot flip, within a stated
 tolerance for short floating-point computations, and by a statistic within
 bounds for chaotic ones. ``make test-foreign`` runs these tests under another
@@ -18,14 +18,14 @@ import shutil
 import numpy as np
 import pytest
 
-from cartpole_course.experiments import RESULTS, StoredStudy, seal_stored, studies
+from cartpole_course.studies import RESULTS, StoredStudy, seal_stored, studies
 
 STORED = sorted(p.name for p in RESULTS.iterdir() if (p / "summary.json").exists()) if RESULTS.exists() else []
 
 def test_every_registered_study_is_stored():
     """A registered study exists to be shown at full size: its results are in the repository."""
     missing = sorted(set(studies()) - set(STORED))
-    assert not missing, f"not stored in results/: {missing}; run python -m cartpole_course.experiments NAME --full"
+    assert not missing, f"not stored in results/: {missing}; run python -m cartpole_course.studies NAME --full"
 
 
 def test_every_stored_study_is_registered():
@@ -36,7 +36,8 @@ def test_every_stored_study_is_registered():
 def test_stored_summary_has_its_provenance(name):
     s = json.loads((RESULTS / name / "summary.json").read_text())
     assert s["study"] == name and s["size"] == "full"
-    assert s["command"] == f"python -m cartpole_course.experiments {name} --full"
+    # studies stored before the package was renamed were made by its old name, which still runs them
+    assert s["command"] in (f"python -m cartpole_course.{package} {name} --full" for package in ("studies", "experiments"))
     assert len(s["package"]["commit"]) == 40 and s["package"]["package_modified"] is False
     assert s["wall_seconds"] > 0 and s["machine"]["cores"] >= 1 and "date" in s
     assert s["budget"] == studies()[name].full.as_dict()

@@ -167,7 +167,7 @@ def test_paired_separation_rate_finds_a_paired_effect_sooner():
 
 
 def test_one_first_reach_with_two_explicit_meanings():
-    from cartpole_course.experiments import policy_gradient, rl_basics
+    from cartpole_course.studies import policy_gradient, rl_basics
     from cartpole_course.rl.stats import episodes_to_reach, first_index_reaching
 
     assert first_index_reaching([1, 5, 3, 9], 5) == 1 and episodes_to_reach([1, 5, 3, 9], 5) == 2

@@ -6,8 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from cartpole_course.experiments import Budget, Check, StoredStudy, get_study, jsonable, run_study, studies
-from cartpole_course.experiments import _study
+from cartpole_course.studies import Budget, Check, StoredStudy, get_study, jsonable, run_study, studies
+from cartpole_course.studies import _study
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -83,7 +83,7 @@ def toy_study(monkeypatch):
 
 def test_run_study_writes_provenance_and_reads_back(toy_study, tmp_path):
     (tmp_path / "stale.npz").write_bytes(b"old")  # emptied first: nothing stale survives
-    summary = run_study("toy", "full", tmp_path, command="python -m cartpole_course.experiments toy --full")
+    summary = run_study("toy", "full", tmp_path, command="python -m cartpole_course.studies toy --full")
     assert not (tmp_path / "stale.npz").exists()
     data = json.loads((tmp_path / "summary.json").read_text())
     for key in ("study", "command", "package", "date", "machine", "wall_seconds", "budget", "config", "seeds",
@@ -95,7 +95,7 @@ def test_run_study_writes_provenance_and_reads_back(toy_study, tmp_path):
     assert summary["metrics"]["sum"] == 20
     stored = StoredStudy(tmp_path)
     assert stored.budget == Budget(5) and stored.metrics == {"sum": 20}
-    assert "python -m cartpole_course.experiments toy --full" in stored.provenance()
+    assert "python -m cartpole_course.studies toy --full" in stored.provenance()
     assert [c.ok for c in stored.verify()] == [True, True]  # the digests, then the study's own check
     with pytest.raises(FileNotFoundError, match="stored no nope.npz; it has \\['toy'\\]"):
         stored.arrays("nope")
@@ -109,7 +109,7 @@ def test_a_run_must_return_metrics(monkeypatch, tmp_path):
 
 
 def test_missing_results_say_which_command_makes_them(tmp_path):
-    with pytest.raises(FileNotFoundError, match="python -m cartpole_course.experiments nothing --full"):
+    with pytest.raises(FileNotFoundError, match="python -m cartpole_course.studies nothing --full"):
         StoredStudy(tmp_path / "nothing")
 
 
@@ -143,7 +143,7 @@ def test_a_tolerance_must_say_why():
 
 
 def test_run_study_seals_its_files(toy_study, tmp_path):
-    run_study("toy", "full", tmp_path, command="python -m cartpole_course.experiments toy --full")
+    run_study("toy", "full", tmp_path, command="python -m cartpole_course.studies toy --full")
     stored = StoredStudy(tmp_path)
     assert stored.integrity_problems() == []
     assert set(stored.summary["integrity"]["files"]) == {"toy.npz"}
@@ -180,7 +180,7 @@ def test_jsonable():
 
 
 def test_command_line_lists_and_rejects(capsys):
-    from cartpole_course.experiments.__main__ import main
+    from cartpole_course.studies.__main__ import main
 
     assert main(["--list"]) == 0
     out = capsys.readouterr().out
@@ -193,7 +193,7 @@ def test_an_unknown_study_is_named_before_the_studies_are_imported():
     import subprocess
     import sys
 
-    code = ("import sys\nfrom cartpole_course.experiments.__main__ import main\n"
+    code = ("import sys\nfrom cartpole_course.studies.__main__ import main\n"
             "try:\n    main(['no_such_study'])\nexcept SystemExit:\n    pass\n"
             "print('torch' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
@@ -202,7 +202,7 @@ def test_an_unknown_study_is_named_before_the_studies_are_imported():
 
 
 def test_load_results_names_an_unknown_study():
-    from cartpole_course.experiments import UnknownStudy, load_results
+    from cartpole_course.studies import UnknownStudy, load_results
 
     with pytest.raises(UnknownStudy, match="unknown study 'no_such_study'.*Known studies: .*variance"):
         load_results("no_such_study")

@@ -1,7 +1,7 @@
 """The studies' work as independent tasks: the same results on 1 or 2 processes and on a Dask cluster.
 
 ``tests/test_study.py`` tests the study layer; this file tests where a study's
-tasks run (``cartpole_course.experiments._tasks``): the split depends on the
+tasks run (``cartpole_course.studies._tasks``): the split depends on the
 budget only, and every study gives the same files and numbers whatever ran
 its tasks.
 """
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from cartpole_course._results import STUDY_NAMES
-from cartpole_course.experiments import _study, _tasks
-from cartpole_course.experiments._study import run_study, studies
+from cartpole_course.studies import _study, _tasks
+from cartpole_course.studies._study import run_study, studies
 
 #: Summary metrics that are clock readings (seconds, microseconds), not results.
 CLOCKS = ("seconds", "_us", "wall")
@@ -86,7 +86,7 @@ def test_the_command_refuses_bad_places_before_running():
     for args, message in ((["baseline", "--jobs", "0"], "--jobs must be >= 1"),
                           (["baseline", "--scheduler", "here"], "tcp://HOST:8786"),
                           (["baseline", "--all"], "not both")):
-        run = subprocess.run([sys.executable, "-m", "cartpole_course.experiments", *args], capture_output=True,
+        run = subprocess.run([sys.executable, "-m", "cartpole_course.studies", *args], capture_output=True,
                              text=True, timeout=120)
         assert run.returncode == 2 and message in run.stderr, (args, run.stderr)
 

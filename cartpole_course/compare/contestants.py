@@ -107,7 +107,7 @@ def _stored(name: str, results):
         return load_results(name, results)
     except FileNotFoundError:
         where = Path(results) / name if results is not None else f"results/{name}"
-        raise NotLanded(f"no stored results in {where}/ (`python -m cartpole_course.experiments {name} --full`)") \
+        raise NotLanded(f"no stored results in {where}/ (`python -m cartpole_course.studies {name} --full`)") \
             from None
 
 
@@ -393,7 +393,7 @@ def _sarsa(plant, results):
     path = stored.file("cartpole_policies.npz")
     if not path.exists():
         raise NotLanded(f"results/{SARSA_STUDY} stores no weights (cartpole_policies.npz); recompute it with "
-                        f"`python -m cartpole_course.experiments {SARSA_STUDY} --full`")
+                        f"`python -m cartpole_course.studies {SARSA_STUDY} --full`")
     policies = sarsa.load_sarsa_policies(path)
     returns = stored.arrays("cartpole")["returns"].astype(np.float64)  # CartPole: one point per step
     m = stored.summary["metrics"]

@@ -53,7 +53,7 @@ from pathlib import Path
 
 import nbformat
 
-from ..experiments._study import ARITHMETIC_VARIABLES
+from ..studies._study import ARITHMETIC_VARIABLES
 
 __all__ = [
     "ExerciseSourceError", "SolutionBlock", "find_blocks", "make_student",
@@ -617,7 +617,7 @@ def _handout_results(results=None) -> list[tuple[Path, str]]:
             src = root / study / name
             if not src.is_file():
                 raise FileNotFoundError(f"the handout needs {src}, which is not there: run "
-                                        f"`python -m cartpole_course.experiments {study} --full`, or point "
+                                        f"`python -m cartpole_course.studies {study} --full`, or point "
                                         f"CARTPOLE_COURSE_RESULTS at a folder that holds {study}/{name}")
             out.append((src, f"{study}/{name}"))
         summary = json.loads((root / study / "summary.json").read_text(encoding="utf-8"))
@@ -626,7 +626,7 @@ def _handout_results(results=None) -> list[tuple[Path, str]]:
             if name in seal and hashlib.sha256((root / study / name).read_bytes()).hexdigest() != seal[name]:
                 raise ValueError(f"{root / study / name} is not the file that the study {study} wrote (its SHA-256 "
                                  "differs from the one in its summary.json); the handout would ship a changed "
-                                 f"file: run `python -m cartpole_course.experiments {study} --full` again")
+                                 f"file: run `python -m cartpole_course.studies {study} --full` again")
     return out
 
 

@@ -2,12 +2,12 @@
 
 ::
 
-    python -m cartpole_course.experiments --list
-    python -m cartpole_course.experiments slide --full     # writes results/slide/
-    python -m cartpole_course.experiments slide            # the book's budget, into _build/experiments/
+    python -m cartpole_course.studies --list
+    python -m cartpole_course.studies slide --full     # writes results/slide/
+    python -m cartpole_course.studies slide            # the book's budget, into _build/studies/
 
 Each study module of this package registers its studies with
-:func:`~cartpole_course.experiments._study.study` (a function
+:func:`~cartpole_course.studies._study.study` (a function
 ``run(budget, out)``, a ``book`` and a ``full`` :class:`Budget`, and a
 ``verify`` that recomputes part of the stored results). The chapters read the
 stored results with :func:`load_results`; the plots and claims tables that

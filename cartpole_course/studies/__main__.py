@@ -1,4 +1,4 @@
-"""``python -m cartpole_course.experiments [--list] [NAME | --all] [--full] [--jobs N | --scheduler ADDR] [--out DIR]``.
+"""``python -m cartpole_course.studies [--list] [NAME | --all] [--full] [--jobs N | --scheduler ADDR] [--out DIR]``.
 
 Also ``NAME --seal`` and ``NAME --migrate-networks`` for a stored study (see their help).
 """
@@ -16,13 +16,13 @@ from .._results import STUDY_NAMES, UnknownStudy, check_study_name
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = argparse.ArgumentParser(
-        prog="python -m cartpole_course.experiments",
+        prog="python -m cartpole_course.studies",
         description="Run one of the course's studies, at the book's budget or at full size (into results/).",
     )
     parser.add_argument("name", nargs="?", help="the study: " + ", ".join(STUDY_NAMES))
     parser.add_argument("--full", action="store_true", help="full size, written to results/NAME (slow)")
     parser.add_argument("--out", type=pathlib.Path, default=None,
-                        help="where to write (default: results/NAME with --full, else _build/experiments/NAME)")
+                        help="where to write (default: results/NAME with --full, else _build/studies/NAME)")
     parser.add_argument("--list", action="store_true", help="list the studies and their budgets, and exit")
     parser.add_argument("--all", action="store_true",
                         help="run every study (the ones that read other stored studies last); with --out, "
@@ -50,7 +50,7 @@ def main(argv=None) -> int:
             check_study_name(args.name)
         except UnknownStudy as exc:
             parser.error(str(exc))
-    from ._study import get_study, run_study, seal_stored, studies
+    from ._study import seal_stored, studies
 
     if args.list or (args.name is None and not args.all):
         for name, spec in studies().items():
@@ -89,7 +89,7 @@ def main(argv=None) -> int:
 def _run_one(name, size, out, args, argv) -> dict:
     from ._study import get_study, run_study
 
-    command = "python -m cartpole_course.experiments " + " ".join(argv)
+    command = "python -m cartpole_course.studies " + " ".join(argv)
     from ._tasks import Place
 
     where = Place(args.jobs, args.scheduler).describe()
@@ -98,7 +98,7 @@ def _run_one(name, size, out, args, argv) -> dict:
     print(json.dumps(summary["metrics"], indent=1, default=str)[:4000])
     split = ", ".join(f"{k}: {v['tasks']}" for k, v in summary.get("tasks", {}).items())
     print(f"{name}: {summary['wall_seconds']:.0f} s" + (f" (tasks {split})" if split else "") + "; results in "
-          f"{out or ('results/' + name if size == 'full' else '_build/experiments/' + name)}")
+          f"{out or ('results/' + name if size == 'full' else '_build/studies/' + name)}")
     return summary
 
 if __name__ == "__main__":

@@ -1,11 +1,11 @@
-"""``python -m cartpole_course.experiments NAME --migrate-networks``: a stored study's torch networks as ``.npz``.
+"""``python -m cartpole_course.studies NAME --migrate-networks``: a stored study's torch networks as ``.npz``.
 
 Studies stored before :mod:`cartpole_course.rl.io` wrote format 2 keep their
 networks as format-1 torch files (``policies.pt``, ``networks.pt``).
 :func:`migrate_networks` rewrites each as the ``.npz`` of the same stem with
 :func:`cartpole_course.rl.io.convert_torch_file`, which checks that every
 tensor survives bit for bit; then it deletes the ``.pt`` files and seals the
-study again (:func:`cartpole_course.experiments._study.seal`), recording the
+study again (:func:`cartpole_course.studies._study.seal`), recording the
 migration in ``summary.json`` under ``integrity.migrated`` as ``--seal``
 records ``integrity.sealed_later``. Nothing else in ``summary.json`` changes
 (its own digest stays the same), and the weights are the same numbers, so the
@@ -64,7 +64,7 @@ def migrate_networks(name: str, root=None) -> dict:
     summary = seal(stored.summary, folder)
     summary["integrity"].update(before)   # keep the record of an earlier --seal (sealed_later)
     summary["integrity"]["migrated"] = {
-        "command": f"python -m cartpole_course.experiments {name} --migrate-networks",
+        "command": f"python -m cartpole_course.studies {name} --migrate-networks",
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "commit": package_commit()["commit"],
         "files": {pt.name: pt.with_suffix(".npz").name for pt in old},

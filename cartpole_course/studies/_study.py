@@ -5,7 +5,7 @@ A study is a function ``run(budget, out) -> dict`` registered with
 live) and ``full`` (the reports' size). A study that needs sizes beyond the
 common ones declares them in a :class:`Budget` subclass (typed, checked, no
 free-form dict). Its work is a list of independent tasks
-(:mod:`cartpole_course.experiments._tasks`) that run here, on N processes or
+(:mod:`cartpole_course.studies._tasks`) that run here, on N processes or
 on a Dask cluster, with the same results. :func:`run_study` runs it, times it,
 and writes
 
@@ -19,9 +19,9 @@ and writes
   run returned, and the SHA-256 digests of its files and of itself
   (``integrity``).
 
-``python -m cartpole_course.experiments NAME --full`` writes into
+``python -m cartpole_course.studies NAME --full`` writes into
 ``results/NAME/`` of the repository (those files are committed, and never
-edited by hand); without ``--full`` into ``_build/experiments/NAME/``.
+edited by hand); without ``--full`` into ``_build/studies/NAME/``.
 :func:`load_results` reads a stored study back for a chapter, and
 :meth:`StoredStudy.provenance` says in one sentence which command made it.
 
@@ -364,7 +364,7 @@ def studies() -> dict:
 
     for info in pkgutil.iter_modules(here):
         if not info.name.startswith("_"):
-            importlib.import_module(f"cartpole_course.experiments.{info.name}")
+            importlib.import_module(f"cartpole_course.studies.{info.name}")
     return dict(sorted(_REGISTRY.items()))
 
 
@@ -508,12 +508,12 @@ def run_study(name: str, size: str = "book", out=None, *, command: str | None = 
     """Run a study at ``size`` ("book" or "full") and write its files and ``summary.json`` into ``out``.
 
     ``out`` defaults to ``results/NAME`` for the full size and
-    ``_build/experiments/NAME`` for the book's. The folder is emptied first, so
+    ``_build/studies/NAME`` for the book's. The folder is emptied first, so
     nothing stale survives next to the new files.
 
     The study's independent tasks run on ``jobs`` processes, or on the Dask
     cluster whose scheduler is at ``scheduler`` (``tcp://HOST:8786``); see
-    :mod:`cartpole_course.experiments._tasks`. The results do not depend on
+    :mod:`cartpole_course.studies._tasks`. The results do not depend on
     where they ran. The summary records the split (``tasks``: per set, the
     count and each task's seconds) and the place.
     """
@@ -523,7 +523,7 @@ def run_study(name: str, size: str = "book", out=None, *, command: str | None = 
     spec = get_study(name)
     budget = spec.budget(size)
     if out is None:
-        out = RESULTS / name if size == "full" else ROOT / "_build" / "experiments" / name
+        out = RESULTS / name if size == "full" else ROOT / "_build" / "studies" / name
     out = Path(out)
     if out.exists():
         shutil.rmtree(out)
@@ -539,7 +539,7 @@ def run_study(name: str, size: str = "book", out=None, *, command: str | None = 
     summary = {
         "study": name,
         "size": size,
-        "command": command or f"python -m cartpole_course.experiments {name}" + (" --full" if size == "full" else ""),
+        "command": command or f"python -m cartpole_course.studies {name}" + (" --full" if size == "full" else ""),
         "package": package,
         "date": start_date.isoformat(timespec="seconds"),
         "machine": machine(),
@@ -560,7 +560,7 @@ def run_study(name: str, size: str = "book", out=None, *, command: str | None = 
 def seal_stored(name: str, root=None) -> dict:
     """Add the integrity digests to a stored study made before ``run_study`` wrote them.
 
-    ``python -m cartpole_course.experiments NAME --seal``: computes the digests of
+    ``python -m cartpole_course.studies NAME --seal``: computes the digests of
     the files as they are now (so run it only on files that ``--full`` wrote and
     nobody edited since: ``git diff`` shows that), and records when and at which
     commit they were sealed. It changes nothing else in ``summary.json``.
@@ -570,7 +570,7 @@ def seal_stored(name: str, root=None) -> dict:
         raise ValueError(f"{name} is sealed already; a study run by --full is sealed when it is written")
     summary = seal(stored.summary, stored.path)
     summary["integrity"]["sealed_later"] = {
-        "command": f"python -m cartpole_course.experiments {name} --seal",
+        "command": f"python -m cartpole_course.studies {name} --seal",
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "commit": package_commit()["commit"]}
     (stored.path / "summary.json").write_text(json.dumps(summary, indent=1, allow_nan=False) + "\n")
@@ -611,7 +611,7 @@ class StoredStudy(_StoredStudy):
         failed = [str(c) for c in checks if not c.ok]
         if failed:
             raise StaleResults(f"the stored study {self.name} does not agree with the package now; run "
-                               f"`python -m cartpole_course.experiments {self.name} --full`:\n  "
+                               f"`python -m cartpole_course.studies {self.name} --full`:\n  "
                                + "\n  ".join(failed))
         kinds = [c.kind for c in checks[1:]]
         parts = [f"{kinds.count(k)} {word}" for k, word in (("exact", "exactly"), ("close", "within tolerance"),

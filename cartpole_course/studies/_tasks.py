@@ -6,9 +6,9 @@ each is a function of its own arguments, seeded on its own. How the work is
 split is a function of the study's budget alone; where the tasks run is the
 command's choice::
 
-    python -m cartpole_course.experiments NAME --full --jobs 4
-    python -m cartpole_course.experiments NAME --full --scheduler tcp://10.0.0.5:8786
-    python -m cartpole_course.experiments --all --full --jobs 2
+    python -m cartpole_course.studies NAME --full --jobs 4
+    python -m cartpole_course.studies NAME --full --scheduler tcp://10.0.0.5:8786
+    python -m cartpole_course.studies --all --full --jobs 2
 
 A study calls :func:`run_tasks` with its list of :func:`task` objects and gets
 the results back in the same order, wherever they ran. :func:`running_on`

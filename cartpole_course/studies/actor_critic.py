@@ -1,6 +1,6 @@
 """The actor-critic chapter's blog studies: vanilla against stabilised, the ablation, the sensitivity check.
 
-``python -m cartpole_course.experiments NAME --full`` stores each in ``results/NAME``:
+``python -m cartpole_course.studies NAME --full`` stores each in ``results/NAME``:
 
 ``ac_blog``
     The blog's run at the blog's size (500 epochs × 128 rollouts to depth
@@ -35,9 +35,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..rl import TEST_SEED, evaluate_policies, load_policies, save_policies
+from ..rl import TEST_SEED, evaluate_policies, save_policies
 from ..rl.actor_critic import EPOCH_FIELDS, FIXES, ActorCriticConfig, train
 from ..rl.actor_critic_batched import train_configs
+from ..stored.rl import TEST_FIELDS
+from ..stored.rl import actor_critic_runs as stored_runs
 from ._study import Budget, Check, size, study
 from ._tasks import run_tasks, task
 
@@ -74,8 +76,6 @@ ALL_CONFIGS = {**BLOG_CONFIGS, **ABLATION, **SENSITIVITY}
 #: The sensitivity check is smaller than ac_blog (the issue asks for a small check there); it holds
 #: its own full configuration ("F=10, start ±0.05") at its own size.
 
-#: Per-episode arrays of :func:`test_policies`, shape (P, E) each.
-TEST_FIELDS = ("returns", "lengths", "survived", "balanced", "upright_fraction", "mean_abs_x")
 _UPRIGHT = np.cos(np.deg2rad(12.0))
 
 
@@ -167,18 +167,6 @@ def _summary(curves, tested, env_steps, seconds) -> dict:
     return out
 
 
-# ------------------------------------------------------------ reading back
-def stored_runs(stored, name: str) -> dict:
-    """One configuration of a stored study: ``{"curves": {field: (S, epochs)}, "test": {field: (S, E)},
-    "policies": [...], "values": [...]}``."""
-    key = stored.summary["config"]["configs"][name]["key"]
-    a = stored.arrays("curves")
-    return {"curves": {f: a[f"{key}__{f}"].astype(np.float64) for f in EPOCH_FIELDS},
-            "test": {f: a[f"{key}__test_{f}"] for f in TEST_FIELDS},
-            "policies": load_policies(stored.file("networks.npz"), f"{key}_policy"),
-            "values": load_policies(stored.file("networks.npz"), f"{key}_value")}
-
-
 def _verify(stored, epochs=2) -> list:
     """Train seed 0 of the first two configurations again for a few epochs; retest one stored policy."""
     budget = stored.budget
@@ -227,9 +215,11 @@ _BLOG_SIZE = ActorCriticBudget(seeds=5, episodes=500, max_episode_steps=1000, te
                                rollouts=128)
 
 
-@study("ac_blog",
-       book=ActorCriticBudget(seeds=2, episodes=15, max_episode_steps=200, test_episodes=10, test_steps=200,
-                              rollouts=16),
+#: What a chapter may run live: 2 seeds x 15 epochs of 16 rollouts to depth 200 (ac_sensitivity: 10 epochs of 8).
+_BOOK = ActorCriticBudget(seeds=2, episodes=15, max_episode_steps=200, test_episodes=10, test_steps=200, rollouts=16)
+
+
+@study("ac_blog", book=_BOOK,
        full=_BLOG_SIZE,
        chapter="ch-actor-critic", verify=_verify)
 def run_blog(budget: ActorCriticBudget, out) -> dict:
@@ -239,9 +229,7 @@ def run_blog(budget: ActorCriticBudget, out) -> dict:
             "metrics": res["metrics"]}
 
 
-@study("ac_ablation",
-       book=ActorCriticBudget(seeds=2, episodes=15, max_episode_steps=200, test_episodes=10, test_steps=200,
-                              rollouts=16),
+@study("ac_ablation", book=_BOOK,
        full=_BLOG_SIZE,
        chapter="ch-actor-critic", verify=_verify)
 def run_ablation(budget: ActorCriticBudget, out) -> dict:
@@ -251,9 +239,7 @@ def run_ablation(budget: ActorCriticBudget, out) -> dict:
             "seeds": res["seeds"], "metrics": res["metrics"]}
 
 
-@study("ac_sensitivity",
-       book=ActorCriticBudget(seeds=2, episodes=10, max_episode_steps=200, test_episodes=10, test_steps=200,
-                              rollouts=8),
+@study("ac_sensitivity", book=_BOOK.replace(episodes=10, rollouts=8),
        full=_STORED,
        chapter="ch-actor-critic", verify=_verify)
 def run_sensitivity(budget: ActorCriticBudget, out) -> dict:

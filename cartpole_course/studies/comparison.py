@@ -1,6 +1,6 @@
 """Part IV's studies: every contestant on the same plant, and a linear policy learned model-free.
 
-``python -m cartpole_course.experiments NAME --full`` stores each in ``results/NAME``:
+``python -m cartpole_course.studies NAME --full`` stores each in ``results/NAME``:
 
 ``lqr_learning``
     Basic random search (Mania et al. 2018) and linear-Gaussian REINFORCE learn
@@ -184,7 +184,7 @@ def run_lqr_learning(budget: LqrLearningBudget, out) -> dict:
 # ----------------------------------------------------------- lqr_tree_arena
 #: build_tree's options for Part IV's tree: the LQR-trees chapter's rounds and stopping rule as they were when
 #: this tree was stored (it meets the rule in 34 rounds), without the final falsification passes that chapter's
-#: own tree has since been given (``experiments.lqr_trees.BUILD``).
+#: own tree has since been given (``studies.lqr_trees.BUILD``).
 ARENA_BUILD = {"max_rounds": 80, "max_branches": 200, "batch_size": 100, "n_consecutive": 100}
 def _arena_tree_args(budget: Budget) -> tuple:
     """build_tree's arguments for the arena's plant: Gymnasium's robot, its actuator, the LQR-trees chapter's

@@ -22,10 +22,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control.basins import BasinResult, basin_of_attraction
+from ..control.basins import basin_of_attraction
 from ..control.lqr import upright_discrete_system
 from ..control.mpc import MPCController
 from ..params import CartPoleParams
+from ..stored.control import mpc_basin as stored_basin
 from ._study import Budget, Check, size, study
 from ._tasks import run_tasks, task
 
@@ -75,16 +76,6 @@ def mpc_row(theta: float, theta_dot) -> tuple:
 def mpc_line_state(theta: float) -> bool:
     """Whether the MPC (a new one) recovers from rest at angle theta (rad)."""
     return bool(mpc_row(theta, [0.0])[0].success[0, 0])
-
-
-def stored_basin(stored) -> BasinResult:
-    """The stored map as a BasinResult (``elapsed``: the study's wall time)."""
-    a, cfg = stored.arrays("mpc"), stored.summary["config"]
-    return BasinResult(theta_grid=a["theta"], theta_dot_grid=a["theta_dot"], success=a["success"],
-                       left_track=a["left_track"], final_states=a["final_states"],
-                       area_fraction=float(a["success"].mean()), steps=cfg["steps"], hold_steps=cfg["hold_steps"],
-                       tol=np.asarray(cfg["tol"]), force_limit=cfg["force_limit"],
-                       elapsed=float(stored.summary["wall_seconds"]))
 
 
 def _verify(stored):

@@ -1,7 +1,7 @@
 """The LQR-trees chapter's study: the chapter's tree, its basins beside the other controllers', robustness,
 verification and reachability.
 
-``python -m cartpole_course.experiments lqr_trees --full`` writes ``results/lqr_trees/``:
+``python -m cartpole_course.studies lqr_trees --full`` writes ``results/lqr_trees/``:
 
 * ``tree.npz``: the tree (:meth:`cartpole_course.lqr_trees.LQRTree.save`), built for the blog's robot
   with |F| <= 1 N by :func:`cartpole_course.lqr_trees.build_tree` (seed 0);
@@ -20,7 +20,7 @@ verification and reachability.
   (theta in [-pi/2, pi/2]; theta_dot in [-100, 100] read as deg/s and as rad/s) for the origin's LQR
   alone, the nearest control point's gain, and the variant with a discrete design and with the affine term.
 
-``python -m cartpole_course.experiments energy_reach --full`` writes ``results/energy_reach/energy.npz``:
+``python -m cartpole_course.studies energy_reach --full`` writes ``results/energy_reach/energy.npz``:
 the range of the pole's energy that any force sequence within 1 N reaches from each state of the basin
 grid within 450 steps (the 10 s test less its last second) and 1450 steps
 (:func:`cartpole_course.lqr_trees_energy.energy_reach`), by dynamic programs on grids of 100 to 1600
@@ -147,7 +147,7 @@ def variant_steps(points, gains, theta, theta_dot, steps=None):
 
 
 def mpc_controller():
-    """The actuator-limits chapter's MPC (:func:`cartpole_course.experiments.limits.mpc_controller`)."""
+    """The actuator-limits chapter's MPC (:func:`cartpole_course.studies.limits.mpc_controller`)."""
     return limits.mpc_controller()
 
 
@@ -223,7 +223,6 @@ def _verify(stored):
     checks = []
     # the first 2 rounds, without the final passes (they change only the levels rho, not compared here)
     again = build_tree(PARAMS, FORCE_LIMIT, REGION, cfg["seed"], **{**cfg["build"], "max_rounds": 2, "final_rounds": 0})
-    n = again.n_nodes
     checks += tree_prefix_checks(tree, again)
     n_grid, row = cfg["grid"], cfg["grid"] // 4
     th, om = grid(n_grid)

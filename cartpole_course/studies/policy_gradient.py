@@ -1,6 +1,6 @@
 """Report 004's policy-gradient agents at the report's settings, with more seeds; the baseline's effect.
 
-``python -m cartpole_course.experiments NAME --full`` stores each in ``results/NAME``:
+``python -m cartpole_course.studies NAME --full`` stores each in ``results/NAME``:
 
 ``pg_cartpole``
     Gymnasium's ``CartPole-v1``: one-step actor-critic (lr 0.005), REINFORCE
@@ -32,11 +32,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..rl import TEST_SEED, ReinforceConfig, evaluate_policies, load_policies, save_policies
+from ..rl import TEST_SEED, ReinforceConfig, evaluate_policies, save_policies
 from ..rl.batched import train_batched as train_reinforce_batched
 from ..rl.one_step_ac import OneStepACConfig, train as train_ac
 from ..rl.reinforce_baseline import ReinforceBaselineConfig, gradient_samples, train as train_rb
 from ..rl.stats import episodes_to_reach, moving_average
+from ..stored.rl import pg_runs as stored_pg
 from ._study import PREFIX_WHY, Budget, Check, size, study
 from ._tasks import run_tasks, task
 
@@ -171,15 +172,6 @@ def _run(study_name, budget, out) -> dict:
     save_policies(None, out / "networks.npz", **networks)
     return {"config": {"configs": configs, "test_seed": TEST_SEED, "smooth": SMOOTH}, "seeds": seeds,
             "metrics": metrics}
-
-
-def stored_pg(stored, name: str) -> dict:
-    """One configuration of a stored study: its arrays (returns, eval_returns, test_returns, ...) and policies."""
-    key = stored.summary["config"]["configs"][name]["key"]
-    a = stored.arrays("pg")
-    out = {k.split("__", 1)[1]: v for k, v in a.items() if k.startswith(f"{key}__")}
-    out["policies"] = load_policies(stored.file("networks.npz"), f"{key}_policy")
-    return out
 
 
 def _verify(stored, episodes=15) -> list:

@@ -1,6 +1,6 @@
 """The reward-design chapter's studies: the reports' rewards trained with REINFORCE and tested.
 
-``python -m cartpole_course.experiments balance --full`` (and ``oscillation``,
+``python -m cartpole_course.studies balance --full`` (and ``oscillation``,
 ``biased``, ``slide``, ``slide_relu``) runs a study at the reports' size and stores
 it in ``results/NAME``. Each study trains ``seeds`` runs of REINFORCE
 (:func:`cartpole_course.rl.train_batched`) on one reward and tests the trained

@@ -1,6 +1,6 @@
 """The RL chapter's studies: the random baseline, REINFORCE over many seeds, two learning rates.
 
-``python -m cartpole_course.experiments NAME --full`` stores each in ``results/NAME``:
+``python -m cartpole_course.studies NAME --full`` stores each in ``results/NAME``:
 
 ``baseline``
     The random policy over many seeded episodes, for 200- and 500-step limits
@@ -26,9 +26,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..rl import (TEST_SEED, ReinforceConfig, evaluate_policies, load_policies, random_baseline, save_policies,
+from ..rl import (TEST_SEED, ReinforceConfig, evaluate_policies, load_policies, random_baseline,
                   train_batched)
 from ..rl.stats import bootstrap_diff_ci, episode_stats, first_index_reaching, mean_std_band, separation_rate
+from ..stored.rl import VarianceStudy
 from ._study import PREFIX_WHY, Budget, Check, size, study
 from ._tasks import run_tasks, task
 
@@ -68,63 +69,6 @@ def train_configs(configs, seeds) -> list:
     seeds = list(seeds)
     return run_tasks([task(train_batched, replace(c, progress=False), seeds) for c in configs],
                      "configurations (all seeds in one batch)")
-
-
-@dataclass
-class VarianceStudy:
-    """S seeds of REINFORCE for each training episode limit, and their tests: plain arrays.
-
-    Built by :func:`variance_study` (live) or :meth:`from_stored` (from
-    ``results/variance``); the chapter reads both the same way.
-    """
-
-    limits: tuple
-    seeds: list
-    episode_returns: dict
-    """limit -> (S, episodes): the training curves (+1 reward: returns are lengths)."""
-    eval_at: np.ndarray
-    """Training episodes completed at each test during training, shape (n_evals,)."""
-    eval_returns: dict
-    """limit -> (S, n_evals, eval_runs): greedy test episodes during training."""
-    test_returns: dict
-    """limit -> (S, test_episodes): the final policies, greedy."""
-    test_returns_sampled: dict
-    """limit -> (S, test_episodes): the same test with actions sampled from the policy."""
-    test_steps: int
-    policies: dict
-    """limit -> list of the S final PolicyNetworks."""
-
-    def test_scores(self, limit, sampled: bool = False) -> np.ndarray:
-        """Each seed's mean test return, shape (S,) (greedy, or sampled actions)."""
-        return (self.test_returns_sampled if sampled else self.test_returns)[limit].mean(axis=1)
-
-    def checkpoint_scores(self, limit, episodes) -> np.ndarray:
-        """Test runs of each seed after ``episodes`` training episodes, shape (S, eval_runs)."""
-        hit = np.flatnonzero(self.eval_at == episodes)
-        if not hit.size:
-            raise ValueError(f"no checkpoint at {episodes} episodes; checkpoints: {self.eval_at.tolist()}")
-        return self.eval_returns[limit][:, hit[0]]
-
-    def save(self, out) -> None:
-        arrays = {"eval_at": self.eval_at}
-        for T in self.limits:
-            arrays[f"episode_lengths_{T}"] = self.episode_returns[T].astype(np.int16)  # +1 reward
-            arrays[f"eval_returns_{T}"] = self.eval_returns[T]
-            arrays[f"test_greedy_{T}"] = self.test_returns[T]
-            arrays[f"test_sampled_{T}"] = self.test_returns_sampled[T]
-        np.savez_compressed(out / "variance.npz", **arrays)
-        save_policies(None, out / "policies.npz", **{f"limit_{T}": self.policies[T] for T in self.limits})
-
-    @classmethod
-    def from_stored(cls, stored) -> "VarianceStudy":
-        a = stored.arrays("variance")
-        limits = tuple(stored.summary["config"]["limits"])
-        pick = (lambda key: {T: a[f"{key}_{T}"] for T in limits})
-        return cls(limits, list(stored.summary["seeds"]),
-                   {T: v.astype(np.float64) for T, v in pick("episode_lengths").items()},
-                   a["eval_at"], pick("eval_returns"), pick("test_greedy"), pick("test_sampled"),
-                   stored.summary["config"]["test_steps"],
-                   {T: load_policies(stored.file("policies.npz"), f"limit_{T}") for T in limits})
 
 
 def variance_configs(episodes, limits=LIMITS, eval_every=100, eval_runs=5, test_steps=500, **config) -> list:

@@ -1,6 +1,6 @@
 """The value-based chapter's studies: Sutton and Barto's MountainCar figures, the step cap, three environments.
 
-``python -m cartpole_course.experiments NAME --full`` stores each in ``results/NAME``:
+``python -m cartpole_course.studies NAME --full`` stores each in ``results/NAME``:
 
 ``sarsa_mountain_car``
     Figures 10.1 to 10.3 of Sutton and Barto (2018): one-step SARSA with 8
@@ -140,7 +140,7 @@ def one_evaluator_test(policies, env_id, episodes):
     return evaluate_policies(policies, episodes, TEST_SEED, env_id=env_id, greedy=True).returns
 
 
-#: Why the SARSA studies' verifies compare exactly (see experiments.Check).
+#: Why the SARSA studies' verifies compare exactly (see studies.Check).
 SARSA_WHY = ("linear SARSA in float64 with greedy (or seeded epsilon-greedy) actions: a greedy action changes "
              "only where two action values lie within rounding (~1e-15) of each other without being exactly "
              "equal; exact ties (weights still at their start value) are equal on any CPU, and the first "

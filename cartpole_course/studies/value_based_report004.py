@@ -1,7 +1,7 @@
 """Report 004's SARSA, point by point: which of its settings, alone, turns a working SARSA into its failure?
 
-``python -m cartpole_course.experiments sarsa_report004 --full`` starts from the
-configuration that solves each environment (:data:`~cartpole_course.experiments.value_based.SOLVE`)
+``python -m cartpole_course.studies sarsa_report004 --full`` starts from the
+configuration that solves each environment (:data:`~cartpole_course.studies.value_based.SOLVE`)
 and changes one thing at a time to what report ``004`` describes:
 
 ``neural``

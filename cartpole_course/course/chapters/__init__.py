@@ -8,5 +8,5 @@
   ``lqr``, ``swingup``): plots and tables of stored or live results.
 
 The studies themselves (training, testing, storing) are in
-:mod:`cartpole_course.experiments`.
+:mod:`cartpole_course.studies`.
 """

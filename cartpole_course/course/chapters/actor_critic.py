@@ -1,7 +1,7 @@
 """Support for the actor-critic chapter: the blog's plots as bands over seeds, its claims, the ablation.
 
-The chapter reads the stored studies of :mod:`cartpole_course.experiments.actor_critic`
-and :mod:`cartpole_course.experiments.policy_gradient`; this module turns them
+The chapter reads the stored studies of :mod:`cartpole_course.studies.actor_critic`
+and :mod:`cartpole_course.studies.policy_gradient`; this module turns them
 into figures and tables, every verdict computed (:class:`~cartpole_course.chapters.claims.Claim`).
 """
 
@@ -190,7 +190,7 @@ def report004_claims(cart: dict, episodes: int, n_seeds: int, variance: dict | N
     (``agrees`` None). ``acrobot`` and ``width`` are ``{"metrics": ...,
     "episodes": int}`` of those studies, or None (their claims are then listed
     as not tested). Every curve is the running average over seeds
-    (:func:`cartpole_course.experiments.policy_gradient.summarise_curve`).
+    (:func:`cartpole_course.studies.policy_gradient.summarise_curve`).
     """
     ac, rb = cart["actor-critic"], cart["REINFORCE with baseline"]
     short = f"not testable: the stored runs have {episodes} episodes"

@@ -16,7 +16,7 @@ import warnings
 import numpy as np
 
 from ...compare import BALANCE_COLUMNS, SWINGUP_COLUMNS, Missing, summarize
-from ...experiments.comparison import episodes_from, key
+from ...studies.comparison import episodes_from, key
 
 __all__ = ["ArenaResults", "SWINGUP_ROWS", "best_of", "cost_rows", "mean_success", "plot_basins", "plot_learning",
            "plot_profile", "plot_robustness"]

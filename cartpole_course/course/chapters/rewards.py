@@ -1,6 +1,6 @@
 """The reward-design chapter's claims table and figures, from the studies' numbers.
 
-The studies (:mod:`cartpole_course.experiments.rewards`) store, for every
+The studies (:mod:`cartpole_course.studies.rewards`) store, for every
 trained reward, ``summarise(runs)`` as their metrics and the per-run arrays in
 ``results/NAME/LABEL.npz``. The functions here read those (stored, or live at
 a smaller budget) and never train.
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...experiments.rewards import LEARN_WINDOW, SWEEP, X_BINS, pick_slider
+from ...studies.rewards import LEARN_WINDOW, SWEEP, X_BINS, pick_slider
 from ...rl.stats import mean_std_band, moving_average
 from .claims import Claim
 from .sources import REPORT001, REPORT001_TABLE1, REPORT002

@@ -1,6 +1,6 @@
 """The RL chapter's tables and figures: the variance study, report 002's Table 1, the claims.
 
-Everything here reads a :class:`~cartpole_course.experiments.rl_basics.VarianceStudy`
+Everything here reads a :class:`~cartpole_course.stored.rl.VarianceStudy`
 (live, or stored in ``results/variance``) and plain arrays; nothing trains.
 """
 
@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...experiments.rl_basics import VarianceStudy, first_reach
+from ...rl.stats import first_index_reaching as first_reach
 from ...rl.stats import mean_std, mean_std_band, moving_average
+from ...stored.rl import VarianceStudy
 from .claims import Claim
 from .sources import REPORT001, REPORT002, REPORT002_TABLE1
 

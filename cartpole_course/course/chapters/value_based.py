@@ -1,7 +1,7 @@
 """Plots and tables of the value-based chapter, drawn from the stored studies (and live runs).
 
-The studies are in :mod:`cartpole_course.experiments.value_based` and
-:mod:`cartpole_course.experiments.value_based_report004`; the claims tables use
+The studies are in :mod:`cartpole_course.studies.value_based` and
+:mod:`cartpole_course.studies.value_based_report004`; the claims tables use
 :mod:`cartpole_course.chapters.claims`.
 """
 
@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...experiments.value_based import BOOK_FIGURE_10_4
-from ...experiments.value_based_report004 import APPLIES, FAILURE, HYPOTHESES
+from ...studies.value_based import BOOK_FIGURE_10_4
+from ...studies.value_based_report004 import APPLIES, FAILURE, HYPOTHESES
 from ...rl import SarsaConfig, SarsaPolicy
 from .claims import Claim
 
@@ -20,13 +20,13 @@ __all__ = ["cost_to_go_grid", "mountain_car_claims", "placeholders", "plot_cost_
 
 def stored(name):
     """The stored study ``name``, or None after printing which command stores it."""
-    from ...experiments import load_results
+    from ...studies import load_results
 
     try:
         return load_results(name)
     except FileNotFoundError:
         print(f"results/{name} is not stored in this copy of the course: "
-              f"`python -m cartpole_course.experiments {name} --full` makes it.")
+              f"`python -m cartpole_course.studies {name} --full` makes it.")
         return None
 
 
