@@ -44,3 +44,36 @@ def test_plots_draw():
     plot_basin_maps({"a": ok, "b": ~ok}, np.linspace(-1, 1, 5), np.linspace(-2, 2, 4), axes[1:])
     assert axes[1].get_title() == "a: 5.0 %"
     plt.close(fig)
+
+
+def test_iteration_stats_and_same_outcome():
+    from cartpole_course.chapters.lqr_trees import iteration_stats, same_outcome
+
+    steps = np.array([[10, -1], [20, 30]])
+    frac, mean, median = iteration_stats(steps)
+    assert frac == 0.75 and mean == 20.0 and median == 20.0
+    assert np.isnan(iteration_stats(np.full((2, 2), -1))[1])
+    assert same_outcome(steps, np.array([[5, -1], [-1, 7]])) == 0.75
+
+
+def test_report003_claims_judge_each_reading_on_its_own_maps():
+    from cartpole_course.chapters.lqr_trees import REPORT003_VARIANT, report003_claims
+
+    lqr = np.full((4, 4), 91)        # origin only: 91 iterations everywhere
+    fast = np.full((4, 4), 90)       # the variant, close to the report's 89.72
+    slow = np.full((4, 4), 95)       # the variant, 5.9 % above it
+    variant = {"deg_lqr_angle": lqr, "deg_near_angle": fast, "rad_lqr_angle": lqr, "rad_near_angle": slow}
+    deg, rad = report003_claims(variant, "deg"), report003_claims(variant, "rad")
+    assert [c.verdict for c in deg] == ["yes", "yes", "cannot tell", "yes", "yes"]
+    assert [c.verdict for c in rad] == ["no", "yes", "cannot tell", "yes", "yes"]
+    assert rad[0].theirs == f"{REPORT003_VARIANT['variant']:.2f}" and rad[0].ours == "95.00"
+    assert "rad/s" in rad[0].note and "deg/s" in deg[0].note
+
+
+def test_report003_claims_name_a_bad_reading():
+    import pytest
+
+    from cartpole_course.chapters.lqr_trees import report003_claims
+
+    with pytest.raises(ValueError, match="reading must be one of"):
+        report003_claims({}, "grad")

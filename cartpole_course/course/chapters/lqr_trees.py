@@ -1,12 +1,26 @@
-"""Pictures for the LQR-trees chapter: the tree in the (theta, theta_dot) plane, and basin maps side by side."""
+"""The LQR-trees chapter: pictures of the tree and of basin maps, and report 003's claims beside our numbers.
+
+* :func:`plot_tree`, :func:`plot_basin_maps`: the tree in the (theta, theta_dot) plane, and maps side by side;
+* :func:`iteration_stats`, :func:`report003_claims`: the case study of report 003's variant of LQR-trees,
+  under either reading of the unit of its grid's theta_dot (``"rad"``, as its text says, or ``"deg"``).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ...lqr_trees import LQRTree
+from .claims import Claim
 
-__all__ = ["branch_paths", "funnel_ellipse", "plot_tree", "plot_basin_maps"]
+__all__ = ["REPORT003_VARIANT", "READINGS", "branch_paths", "funnel_ellipse", "iteration_stats", "plot_basin_maps",
+           "plot_tree", "report003_claims", "same_outcome"]
+
+#: Report 003's results for its variant ("Results"): mean iterations to eps = 0.01 for the variant, for the
+#: variant with the origin as its only control point, and for its earlier plain LQR.
+REPORT003_VARIANT = {"variant": 89.72, "origin_only": 91.3, "earlier_lqr": 107.0}
+
+#: The two readings of the unit of the grid's theta_dot in [-100, 100]: the report's text says "radians/sec".
+READINGS = {"rad": "θ̇ in rad/s (the report's text)", "deg": "θ̇ in deg/s"}
 
 
 def _wrap(a):
@@ -81,3 +95,71 @@ def plot_basin_maps(maps, theta, theta_dot, axes, colors=None):
         ax.plot(0, 0, "k+")
     np.ravel(axes)[0].set_ylabel(r"$\dot\theta$ (rad/s)")
     return axes
+
+
+def iteration_stats(steps):
+    """Fraction of a grid that gets within eps, and the mean and median iterations of those states.
+
+    Parameters
+    ----------
+    steps : ndarray of int, shape (m, k)
+        Steps to get within eps from each grid state, -1 where it never does.
+
+    Returns
+    -------
+    (fraction, mean, median) : tuple of float; mean and median are nan when no state gets there.
+    """
+    steps = np.asarray(steps)
+    ok = steps >= 0
+    if not ok.any():
+        return 0.0, float("nan"), float("nan")
+    return float(ok.mean()), float(steps[ok].mean()), float(np.median(steps[ok]))
+
+
+def same_outcome(a, b) -> float:
+    """Fraction of the grid where two step maps (-1: never) agree on whether the state gets within eps."""
+    return float(((np.asarray(a) >= 0) == (np.asarray(b) >= 0)).mean())
+
+
+def _close(ours, theirs, tol):
+    return bool(abs(ours - theirs) <= tol * theirs)
+
+
+def report003_claims(variant, reading: str, tol: float = 0.05) -> list:
+    """Report 003's claims about its variant of LQR-trees beside the stored maps, under one reading of the grid.
+
+    Parameters
+    ----------
+    variant : mapping
+        The study's ``variant`` arrays: ``{reading}_lqr_angle`` (origin only) and ``{reading}_near_angle``
+        (the variant), steps to eps in the (theta, theta_dot) norm, each shape (m, k), -1 = never.
+    reading : {"rad", "deg"}
+        The unit in which the grid's theta_dot in [-100, 100] is read.
+    tol : float
+        Relative tolerance for a mean number of iterations to agree (0.05: within 5 %).
+
+    Returns
+    -------
+    list of Claim
+    """
+    if reading not in READINGS:
+        raise ValueError(f"reading must be one of {sorted(READINGS)}, got {reading!r}")
+    lqr_steps, tree_steps = variant[f"{reading}_lqr_angle"], variant[f"{reading}_near_angle"]
+    lqr_mean, tree_mean = iteration_stats(lqr_steps)[1], iteration_stats(tree_steps)[1]
+    same = same_outcome(lqr_steps, tree_steps)
+    theirs = REPORT003_VARIANT
+    unit = READINGS[reading].split(" (")[0]
+    pct = f"within {100 * tol:g} %"
+    return [
+        Claim("003", "variant: mean iterations to eps = 0.01", f"{theirs['variant']:.2f}", f"{tree_mean:.2f}",
+              _close(tree_mean, theirs["variant"], tol), f"{unit}, (theta, theta_dot) norm; {pct}"),
+        Claim("003", "origin as the only point: mean iterations", f"{theirs['origin_only']:.1f}", f"{lqr_mean:.2f}",
+              _close(lqr_mean, theirs["origin_only"], tol), f"{unit}; {pct}"),
+        Claim("003", "plain LQR (earlier code): mean iterations", f"{theirs['earlier_lqr']:.1f}", f"{lqr_mean:.2f}",
+              None, "their earlier linearisation is not given; ours is the origin-only controller"),
+        Claim("003", "the variant is only marginally faster",
+              f"{theirs['variant']:.2f} vs {theirs['origin_only']:.1f}", f"{tree_mean:.2f} vs {lqr_mean:.2f}",
+              _close(tree_mean, lqr_mean, tol), f"{unit}; difference {pct}"),
+        Claim("003", "basin the same for LQR and the variant", "identical", f"{100 * same:.2f} % of states agree",
+              same >= 0.99, f"{unit}; agree if >= 99 % of the grid has the same outcome"),
+    ]
