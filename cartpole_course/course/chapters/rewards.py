@@ -92,7 +92,8 @@ def claims(summaries: dict, budgets: dict) -> list:
         w = np.median(bz["within_025"])
         out.append(Claim("002", f"biased (C = {bz['target']:g}): the cart stays near C", "-",
                          f"{100 * w:.0f} % of the time within 0.25 m", bool(w >= 0.5), "median run at least half"))
-    for name, tag in (("slide", "report's network"), ("slide_relu", "ReLU first layer")):
+    # "slide" is our reading of report 002's network (it does not say which layers become sigmoid)
+    for name, tag in (("slide", "sigmoid, sigmoid: our reading"), ("slide_relu", "ReLU first layer")):
         if name not in s:
             continue
         sb, sf = s[name]["best"], s[name]["final"]

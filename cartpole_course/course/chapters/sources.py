@@ -23,7 +23,7 @@ REPORT001 = {"random_average": 84.0, "trained_average": 500.0, "train200_test500
 #: Report 001, Table 1: reward -> (largest speed reached (m/s), mean test episode length of 1000).
 REPORT001_TABLE1 = {"oscillation": (3.2691169, 431.75), "oscillation_v2": (2.0707452, 680.73)}
 
-#: Report 002, section 3.1 (the random policy "never above 110", the trained policy's 500, 30 runs)
+#: Report 002, section 3.1 (the random policy "does not actually go above 110", the trained policy's 500, 30 runs)
 #: and section 3.3 (the slide task's speed near 1.5 m/s).
 REPORT002 = {"random_at_most": 110.0, "trained_test_average": 500.0, "runs": 30, "slide_speed": 1.5}
 
