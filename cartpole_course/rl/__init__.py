@@ -19,7 +19,7 @@ The front door of the RL part of the course; chapters import from here::
   seed (:func:`train`, :class:`ReinforceConfig`, :class:`PolicyNetwork`), for S
   seeds in one process (:func:`train_batched`) and over processes or a cluster
   (:func:`train_parallel`); :func:`save_policy` and :func:`load_policy`;
-* actor-critic: the blog's batch actor-critic with its six fixes as switches
+* actor-critic: the blog's batch actor-critic with its five changes and its optimiser as switches
   (:class:`ActorCriticConfig`, :func:`train_actor_critic`, S seeds at once
   with :func:`train_actor_critic_batched`), and report ``004``'s one-step
   actor-critic (:func:`train_one_step_ac`) and REINFORCE with a baseline

@@ -24,12 +24,14 @@ training loop, in that order. The blog post "Cart Pole Actor Critic" (seed
 
   with :math:`L(e) = e^2/2` (Kochenderfer, Wheeler and Wray 2022, Algorithm 13.2).
 
-Each of the blog's six fixes is a switch of :class:`ActorCriticConfig`
-(:data:`FIXES`): ``cos_sin`` (observe cos θ and sin θ instead of θ), ``huber``
+The blog's five changes to its vanilla learner, and its optimiser, are the six
+switches of :class:`ActorCriticConfig` (:data:`FIXES`): ``cos_sin`` (observe cos θ and sin θ instead of θ), ``huber``
 (the Huber loss for L), ``standardize`` (the reward-to-go standardised per
 depth with running statistics, then clamped), ``clip_gradients`` (element-wise
 clamping), ``regularize`` (L2: ``grad += w_reg * weights``) and ``adam`` (Adam
-instead of plain gradient descent). :meth:`ActorCriticConfig.vanilla` turns all
+instead of plain gradient descent: the blog names Adam once, among its design
+decisions, not as a fix; that its vanilla run used plain gradient descent is
+our assumption). :meth:`ActorCriticConfig.vanilla` turns all
 off, :meth:`ActorCriticConfig.stabilised` (the default) all on, and
 :meth:`ActorCriticConfig.without` one at a time.
 
@@ -195,7 +197,7 @@ class ActorCriticConfig:
     # ------------------------------------------------------------ presets
     @classmethod
     def stabilised(cls, **fields_) -> "ActorCriticConfig":
-        """Every fix on (the blog's final run)."""
+        """Every switch on (our reading of the blog's final run)."""
         return cls(**{**{f: True for f in FIXES}, **fields_})
 
     @classmethod

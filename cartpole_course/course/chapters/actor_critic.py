@@ -32,19 +32,20 @@ BLOG_PANELS = (
 #: What the blog does not give, what we chose, and why: (choice, ours, reason).
 CHOICES = (
     ("force F of the three actions", "10 N (-F, 0, +F)",
-     "the blog uses 'cart pole with discrete actions, as it was originally presented': Barto, Sutton and "
-     "Anderson's 10 N, Gymnasium's force_mag; checked against 5 N and 20 N below"),
+     "the blog uses 'cart pole with discrete actions, as it was originally presented' and gives no F; we take "
+     "Barto, Sutton and Anderson's 10 N (Gymnasium's force_mag); checked against 5 N and 20 N below"),
     ("initial state", "each component uniform in [-0.05, 0.05]",
      "Gymnasium's start; the blog says nothing; checked against ±0.2 and a pole anywhere below"),
     ("pole length", "ℓ = 1 m (CartPoleParams.blog())",
-     "the blog's robot: its linearisation example matches Gymnasium's equations with ℓ = 1.0"),
+     "our inference (the blog never states ℓ): its linearisation example matches Gymnasium's equations "
+     "with ℓ = 1.0"),
     ("reward at which state", "the state after the step",
      "the course's convention; then 'zero when |x| is out of bounds' pays 0 on the step that leaves"),
     ("learning rates", "Adam 1e-3 for both networks",
      "Flux's default Adam step, which the blog's Julia code most likely kept"),
     ("optimiser with Adam off (vanilla)", "plain gradient descent, step 1e-3",
-     "the blog names Adam only for its final run; the issue's vanilla has every switch off, so we run it and, "
-     "beside it, vanilla with Adam"),
+     "our assumption: the blog names Adam once, among its design decisions ('Which optimizer to use (I used "
+     "Adam).'), never as a fix, and does not say what its vanilla run used; so we run vanilla both ways"),
     ("Huber δ", "1.0", "Flux's default for huber_loss"),
     ("clamp of the standardised reward-to-go", "±5", "the blog's max_standardized_r_togo is not given; 5 σ "
      "clips only outliers"),
@@ -148,7 +149,7 @@ def blog_claims(runs, depth: int, window: int = 20, gamma: float = 0.995) -> lis
                         bool(first is not None and first <= max(epochs // 5, 1)),
                         "agrees if within the first fifth of the epochs"))
     per_step = float(ret["stabilised"].mean() / depth)
-    claims.append(Claim("blog", "stabilised balances, 'not perfect'", "balances, not perfect",
+    claims.append(Claim("blog", "stabilised balances, not perfectly", "'stabilize'; 'isn't perfect'",
                         f"balanced in {100 * bal['stabilised']:.0f} % of test episodes; {per_step:.2f} of "
                         f"{R_MAX:.2f} a step", bool(bal["stabilised"] >= 0.5 and per_step < 0.99 * R_MAX),
                         "agrees if balanced in at least half the test episodes, and below the best reward a step"))
