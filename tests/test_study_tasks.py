@@ -124,8 +124,8 @@ def _outputs(folder):
         with np.load(path, allow_pickle=False) as z:
             for k in z.files:
                 a = z[k]
-                if a.dtype.kind == "U" and a.ndim == 0:  # a JSON header (a tree's build log has its clock)
-                    a = np.array(json.dumps(strip(json.loads(str(a))), sort_keys=True))
+                if a.dtype.kind == "U" and a.ndim == 0 and str(a).startswith("{"):  # a JSON header (a tree's
+                    a = np.array(json.dumps(strip(json.loads(str(a))), sort_keys=True))    # build log has its clock)
                 arrays[f"{path.name}:{k}"] = a
     summary = json.loads((folder / "summary.json").read_text())
 
@@ -142,14 +142,44 @@ def _same(name, a, b):
     assert summary_a == summary_b, name
 
 
+def _small(name):
+    """A budget smaller than the book's for the studies whose book budget takes more than ~10 s here: the
+    same code and the same kind of split (several tasks), in a few seconds."""
+    from cartpole_course.studies.lqr_trees import BUILD
+
+    book = studies()[name].book
+    rewards = {"seeds": 2, "episodes": 5, "max_episode_steps": 40, "test_episodes": 3, "test_steps": 60}
+    ac = {"episodes": 3, "rollouts": 4, "max_episode_steps": 50, "test_episodes": 3, "test_steps": 50}
+    sizes = {
+        "comparison": {"test_episodes": 6, "wide_episodes": 4, "grid": 3, "swingup_episodes": 1, "robust_episodes": 2,
+                       "timing_repeats": 1},
+        "lqr_trees": {"grid": 7, "robust_grid": 5, "verify_samples": 10, "reach_grid": 2, "reach_iterations": 3,
+                      "variant_grid": 5, "build": {**BUILD, "max_rounds": 2, "final_rounds": 0}},
+        "variance": {"seeds": 3, "episodes": 20, "eval_every": 10, "eval_runs": 2, "test_episodes": 5,
+                     "test_steps": 60},
+        "learning_rate": {"seeds": 2, "episodes": 10, "test_episodes": 5, "test_steps": 60},
+        "sarsa_report004": {"episodes": 5, "neural_episodes": 3},
+        "sarsa_mountain_car": {"seeds": 2, "episodes": 10, "cost_to_go_episodes": [1, 5]},
+        "sarsa_sweep": {"seeds": 2, "episodes": 5},
+        "sarsa_cap": {"seeds": 2, "episodes": 10, "test_episodes": 3},
+        **{n: rewards for n in ("balance", "biased", "oscillation", "slide", "slide_relu")},
+        **{n: ac for n in ("ac_blog", "ac_ablation", "ac_sensitivity")},
+    }
+    return book.replace(**sizes[name]) if name in sizes else book
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(STUDY_NAMES))
-def test_every_study_gives_the_same_results_on_one_or_two_processes(name, tmp_path):
-    """The book's budget, once in this process and once on 2 processes: the same files, bit for bit.
+def test_every_study_gives_the_same_results_on_one_or_two_processes(name, tmp_path, monkeypatch):
+    """A small budget (the book's, or smaller), once in this process and once on 2 processes: the same files,
+    bit for bit.
 
     The split is the study's (its budget's) and each task runs on one thread, so
     on one machine the results agree exactly; the summary records the split.
     """
+    import dataclasses
+
+    monkeypatch.setitem(_study._REGISTRY, name, dataclasses.replace(studies()[name], book=_small(name)))
     one = run_study(name, "book", tmp_path / "one", jobs=1)
     two = run_study(name, "book", tmp_path / "two", jobs=2)
     split = {k: v["tasks"] for k, v in one["tasks"].items()}
