@@ -168,3 +168,27 @@ def test_saving_and_loading_bad_input_is_named(tmp_path):
     np.savez(tmp_path / "other.npz", weights=np.zeros(3))
     with pytest.raises(ValueError, match="not a SARSA policy file"):
         load_sarsa_policies(tmp_path / "other.npz")
+
+
+def test_the_step_size_decays_per_update_or_per_episode():
+    """Report 004 says both "after each step" and "after each epoch": SarsaConfig.alpha_decay_per runs either."""
+    from dataclasses import replace
+
+    from cartpole_course.rl import SarsaConfig, train_sarsa
+    from cartpole_course.rl.sarsa_batched import train_batched
+
+    base = SarsaConfig(env_id="CartPole-v1", episodes=3, seed=0, max_episode_steps=100)
+    plain = train_sarsa(base)
+    per_episode = train_sarsa(replace(base, alpha_decay=0.5, alpha_decay_per="episode"))
+    per_update = train_sarsa(replace(base, alpha_decay=0.5))
+    # per episode: the first episode learns with the full step, so it is the plain run's; later ones are not
+    assert per_episode.episode_returns[0] == plain.episode_returns[0]
+    assert not np.array_equal(per_episode.weights, plain.weights)
+    assert not np.array_equal(per_episode.weights, per_update.weights)
+    # a factor of 1 is no decay under either schedule, bit for bit
+    same = train_sarsa(replace(base, alpha_decay=1.0, alpha_decay_per="episode"))
+    assert np.array_equal(same.weights, plain.weights)
+    with pytest.raises(ValueError, match="alpha_decay_per must be 'update' or 'episode'"):
+        SarsaConfig(alpha_decay_per="epoch")
+    with pytest.raises(ValueError, match="per update only"):
+        train_batched([replace(base, alpha_decay=0.5, alpha_decay_per="episode")])

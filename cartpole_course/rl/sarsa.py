@@ -164,7 +164,10 @@ class SarsaConfig:
     epsilon_decay: float = 1.0
     """Episode k explores with min(1, epsilon * epsilon_decay**k) (report 004 prints e^0.1: a growth)."""
     alpha_decay: float = 1.0
-    """The step size is multiplied by this after every update (report 004: 0.95)."""
+    """The step size is multiplied by this after every update, or every episode (``alpha_decay_per``;
+    report 004: 0.95, "after each step" in one place and "after each epoch" in another)."""
+    alpha_decay_per: str = "update"
+    """When ``alpha_decay`` applies: "update" (after every weight update) or "episode" (after every episode)."""
     seed: int = 0
     """Seeds the ε-greedy draws and the environment's starts (>= 0)."""
     snapshots: tuple = ()
@@ -180,6 +183,9 @@ class SarsaConfig:
             raise ValueError(f"SarsaConfig.initial_value must be a finite number, got {self.initial_value!r}")
         for name in ("epsilon_decay", "alpha_decay"):
             positive_real(getattr(self, name), f"SarsaConfig.{name}")
+        if self.alpha_decay_per not in ("update", "episode"):
+            raise ValueError(f"SarsaConfig.alpha_decay_per must be 'update' or 'episode', "
+                             f"got {self.alpha_decay_per!r}")
         integer(self.max_episode_steps, "SarsaConfig.max_episode_steps", 1, allow=(None,))
         if self.truncation not in ("bootstrap", "terminal"):
             raise ValueError(f"SarsaConfig.truncation must be 'bootstrap' or 'terminal', got {self.truncation!r}")
@@ -448,7 +454,9 @@ def train(config: SarsaConfig | None = None, **overrides) -> SarsaResult:
         return int(epsilon_greedy(action_values(w, idx)[None], eps, rng.random((1, 2)))[0])
 
     lengths, returns, ended, snapshots = [], [], [], {}
-    step, env_steps = cfg.alpha / cfg.n_tilings, 0  # the step size, multiplied by alpha_decay after each update
+    step, env_steps = cfg.alpha / cfg.n_tilings, 0  # the step size, multiplied by alpha_decay (alpha_decay_per)
+    per_update = cfg.alpha_decay if cfg.alpha_decay_per == "update" else 1.0
+    per_episode = cfg.alpha_decay if cfg.alpha_decay_per == "episode" else 1.0
     start = time.perf_counter()
     for episode in range(cfg.episodes):
         eps = cfg.epsilon_at(episode)
@@ -481,10 +489,11 @@ def train(config: SarsaConfig | None = None, **overrides) -> SarsaResult:
                     w[A[tau], S[tau]] += step * delta
                 else:
                     add(w[A[tau]], S[tau], step * delta)
-                step *= cfg.alpha_decay
+                step *= per_update
             if tau == T - 1:
                 break
             t += 1
+        step *= per_episode
         env_steps += T
         lengths.append(T)
         returns.append(sum(R[1:]))

@@ -43,6 +43,9 @@ def _check(configs) -> list:
         if not isinstance(c, SarsaConfig):
             raise TypeError(f"train_batched takes SarsaConfig objects, got {type(c).__name__}")
     first = configs[0]
+    if first.alpha_decay_per != "update" and first.alpha_decay != 1.0:
+        raise ValueError("train_batched decays the step size per update only (alpha_decay_per='update'); "
+                         "train a per-episode schedule with train_sarsa")
     for f in fields(SarsaConfig):
         if f.name in PER_RUN:
             continue

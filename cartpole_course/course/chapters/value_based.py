@@ -7,19 +7,15 @@ The studies are in :mod:`cartpole_course.studies.value_based` and
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from ..._validate import positive_real
 from ...studies.value_based import BOOK_FIGURE_10_4
 from ...studies.value_based_report004 import APPLIES, FAILURE, HYPOTHESES
-from ...rl import SarsaConfig, SarsaPolicy, action_values, epsilon_greedy, nstep_return
+from ...rl import SarsaConfig, SarsaPolicy
 from .claims import Claim
 
 __all__ = ["cost_to_go_grid", "mountain_car_claims", "placeholders", "plot_cost_to_go", "plot_tilings",
-           "report004_claims", "report004_rows", "report004_table", "solve_rows", "stored",
-           "train_step_decay_per_episode"]
+           "report004_claims", "report004_rows", "report004_table", "solve_rows", "stored"]
 
 
 def stored(name):
@@ -142,83 +138,6 @@ def report004_claims(r4) -> list:
               "'a brief spike in performance to around -290'", f"{ours('Acrobot-v1'):.1f}",
               ours("Acrobot-v1") <= FAILURE["Acrobot-v1"], note),
     ]
-
-
-def train_step_decay_per_episode(config: SarsaConfig, factor: float) -> np.ndarray:
-    """Training returns of one SARSA run whose step size is multiplied by ``factor`` after each *episode*.
-
-    Report 004 multiplies its learning rate by 0.95 "after each step" (its section 5.3.1) and "after each
-    epoch" (its section 1.1.1). ``SarsaConfig.alpha_decay`` is the first reading (after every update); this
-    is the second, reading an epoch as an episode. Apart from when the step shrinks it is the loop of
-    :func:`cartpole_course.rl.train_sarsa`, draw for draw: with ``factor = 1`` it returns that run's
-    ``episode_returns`` exactly.
-
-    Parameters
-    ----------
-    config : SarsaConfig
-        The run; its own ``alpha_decay`` must be 1 (one schedule at a time).
-    factor : float
-        Multiplies the step size after each episode (> 0).
-
-    Returns
-    -------
-    ndarray, shape (config.episodes,)
-        The undiscounted return of each training episode.
-    """
-    if not isinstance(config, SarsaConfig):
-        raise TypeError(f"train_step_decay_per_episode: config must be a SarsaConfig, got {type(config).__name__}")
-    if config.alpha_decay != 1.0:
-        raise ValueError(f"train_step_decay_per_episode: config.alpha_decay must be 1.0 (this function decays "
-                         f"the step per episode), got {config.alpha_decay!r}")
-    positive_real(factor, "train_step_decay_per_episode: factor")
-    cfg, spec = config, config.environment
-    env, coder = spec.make(), cfg.tile_coder()
-    w = np.full((int(env.action_space.n), coder.n_features), cfg.initial_value / cfg.n_tilings)
-    rng = np.random.default_rng((cfg.seed, 1))
-    n, gamma, limit = cfg.n, cfg.gamma, cfg.max_episode_steps
-    bootstrap_truncated = cfg.truncation == "bootstrap"
-    hashed = cfg.hash_size is not None
-
-    def tiles(obs):
-        return coder.indices(spec.features(obs[None]))[0]
-
-    def choose(idx, eps):
-        return int(epsilon_greedy(action_values(w, idx)[None], eps, rng.random((1, 2)))[0])
-
-    returns = np.zeros(cfg.episodes)
-    step = cfg.alpha / cfg.n_tilings
-    for episode in range(cfg.episodes):
-        eps = cfg.epsilon_at(episode)
-        obs, _ = env.reset(seed=cfg.seed if episode == 0 else None)
-        S, R = [tiles(obs)], [0.0]
-        A = [choose(S[0], eps)]
-        T, t, truncated = math.inf, 0, False
-        while True:
-            if t < T:
-                obs, r, terminated, _, _ = env.step(A[t])
-                R.append(float(r))
-                S.append(tiles(obs))
-                truncated = not terminated and limit is not None and t + 1 >= limit
-                if terminated or truncated:
-                    T = t + 1
-                if not terminated and not (truncated and not bootstrap_truncated):
-                    A.append(choose(S[t + 1], eps))
-            tau = t - n + 1
-            if tau >= 0:
-                end = min(tau + n, T)
-                boot = w[A[end], S[end]].sum() if tau + n < T or (truncated and bootstrap_truncated) else None
-                delta = nstep_return(R[tau + 1:end + 1], gamma, boot) - w[A[tau], S[tau]].sum()
-                if hashed:
-                    np.add.at(w[A[tau]], S[tau], step * delta)
-                else:
-                    w[A[tau], S[tau]] += step * delta
-            if tau == T - 1:
-                break
-            t += 1
-        returns[episode] = sum(R[1:])
-        step *= factor  # the one difference from train_sarsa: once per episode
-    env.close()
-    return returns
 
 
 def report004_rows(stored) -> list:
