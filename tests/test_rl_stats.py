@@ -174,3 +174,19 @@ def test_one_first_reach_with_two_explicit_meanings():
     assert first_index_reaching([1, 2], 5) is None and episodes_to_reach([1, 2], 5) is None
     assert first_index_reaching([7, 1], 5) == 0 and episodes_to_reach([7, 1], 5) == 1
     assert rl_basics.first_reach is first_index_reaching and policy_gradient.first_reach is episodes_to_reach
+
+
+def test_the_bootstrap_compares_medians_with_the_same_resampling():
+    """statistic="median": the same draws as the mean's, the median of each replicate (checked by hand here)."""
+    from cartpole_course.rl.stats import bootstrap_diff_ci
+
+    a, b = np.array([1.0, 2.0, 3.0, 100.0]), np.array([2.0, 3.0, 4.0, 5.0, 6.0])
+    ci = bootstrap_diff_ci(a, b, n_boot=500, seed=3, statistic="median")
+    rng = np.random.default_rng(3)
+    ma = np.median(a[rng.integers(0, a.size, size=(500, a.size))], axis=1)
+    mb = np.median(b[rng.integers(0, b.size, size=(500, b.size))], axis=1)
+    assert ci.diff == np.median(b) - np.median(a) == 1.5
+    assert (ci.low, ci.high) == tuple(float(q) for q in np.quantile(mb - ma, [0.025, 0.975]))
+    assert bootstrap_diff_ci(a, b, n_boot=500, seed=3).diff == b.mean() - a.mean()
+    with pytest.raises(ValueError, match="statistic must be one of"):
+        bootstrap_diff_ci(a, b, statistic="mode")

@@ -179,17 +179,22 @@ class DiffCI:
         return "cannot tell"
 
 
-def _diff_bounds(a, b, n_boot, level, rng):
-    """Percentile bounds of ``n_boot`` bootstrap differences of means (each sample resampled on its own)."""
-    mean_a = a[rng.integers(0, a.size, size=(n_boot, a.size))].mean(axis=1)
-    mean_b = b[rng.integers(0, b.size, size=(n_boot, b.size))].mean(axis=1)
+#: The statistics :func:`bootstrap_diff_ci` compares.
+STATISTICS = {"mean": np.mean, "median": np.median}
+
+
+def _diff_bounds(a, b, n_boot, level, rng, statistic="mean"):
+    """Percentile bounds of ``n_boot`` bootstrap differences of a statistic (each sample resampled on its own)."""
+    f = STATISTICS[statistic]
+    stat_a = f(a[rng.integers(0, a.size, size=(n_boot, a.size))], axis=1)
+    stat_b = f(b[rng.integers(0, b.size, size=(n_boot, b.size))], axis=1)
     alpha = (1.0 - level) / 2.0
-    low, high = np.quantile(mean_b - mean_a, [alpha, 1.0 - alpha])
+    low, high = np.quantile(stat_b - stat_a, [alpha, 1.0 - alpha])
     return float(low), float(high)
 
 
-def bootstrap_diff_ci(a, b, n_boot: int = 10_000, level: float = 0.95, seed=0) -> DiffCI:
-    r"""Percentile bootstrap confidence interval for the difference of two means.
+def bootstrap_diff_ci(a, b, n_boot: int = 10_000, level: float = 0.95, seed=0, statistic: str = "mean") -> DiffCI:
+    r"""Percentile bootstrap confidence interval for the difference of two means (or medians).
 
     The two samples are independent (different seeds): each bootstrap
     replicate draws ``len(a)`` values from ``a`` and ``len(b)`` from ``b``, with
@@ -215,19 +220,24 @@ def bootstrap_diff_ci(a, b, n_boot: int = 10_000, level: float = 0.95, seed=0) -
     level : float
         Confidence level in (0, 1).
     seed : int or numpy.random.Generator
+    statistic : {"mean", "median"}
+        What is compared (the same resampling either way).
 
     Returns
     -------
     DiffCI
-        ``diff`` = mean(b) - mean(a), ``low``, ``high``; ``excludes_zero``
+        ``diff`` = statistic(b) - statistic(a), ``low``, ``high``; ``excludes_zero``
         says whether the data tell the two apart at this level.
     """
     a = _sample(a, "a", min_size=2)
     b = _sample(b, "b", min_size=2)
     n_boot = integer(n_boot, "n_boot", 100)
     level = _level(level)
-    low, high = _diff_bounds(a, b, n_boot, level, _rng(seed))
-    return DiffCI(float(b.mean() - a.mean()), low, high, level, int(a.size), int(b.size))
+    if statistic not in STATISTICS:
+        raise ValueError(f"statistic must be one of {sorted(STATISTICS)}, got {statistic!r}")
+    low, high = _diff_bounds(a, b, n_boot, level, _rng(seed), statistic)
+    f = STATISTICS[statistic]
+    return DiffCI(float(f(b) - f(a)), low, high, level, int(a.size), int(b.size))
 
 
 def _paired_bounds(d, n_boot, level, rng):

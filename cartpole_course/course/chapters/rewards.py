@@ -11,12 +11,12 @@ from __future__ import annotations
 import numpy as np
 
 from ...studies.rewards import LEARN_WINDOW, SWEEP, X_BINS, pick_slider
-from ...rl.stats import DiffCI, mean_std_band, moving_average
+from ...rl.stats import bootstrap_diff_ci, mean_std_band, moving_average
 from .claims import Claim
 from .sources import REPORT001, REPORT001_TABLE1, REPORT002
 
-__all__ = ["SLIDE_SPEED_BAND", "as_arrays", "claims", "median_diff_ci", "oscillation_table", "per_run_table", "plot_band", "plot_histograms",
-           "plot_run_histograms", "plot_runs", "plot_trace", "slide_table"]
+__all__ = ["SLIDE_SPEED_BAND", "as_arrays", "claims", "oscillation_table", "per_run_table", "plot_band",
+           "plot_histograms", "plot_run_histograms", "plot_runs", "plot_trace", "slide_table"]
 
 #: How far (m/s) the slider's speed at x = 0 may be from report 002's "close to 1.5" and still agree.
 SLIDE_SPEED_BAND = 0.3
@@ -31,35 +31,6 @@ def as_arrays(summary: dict) -> dict:
         else:
             out[k] = v
     return out
-
-
-def median_diff_ci(a, b, n_boot: int = 10_000, level: float = 0.95, seed=0) -> DiffCI:
-    """Percentile bootstrap interval for ``median(b) - median(a)``, two independent samples of runs.
-
-    Each replicate resamples ``a`` and ``b`` on their own, with replacement, as
-    :func:`cartpole_course.rl.stats.bootstrap_diff_ci` does for means.
-
-    Parameters
-    ----------
-    a, b : array_like, shape (n_a,), (n_b,)
-        One value per run (at least 2 each).
-    n_boot : int
-        Bootstrap replicates.
-    level : float
-        Confidence level in (0, 1).
-    seed : int or numpy.random.Generator
-    """
-    a, b = np.asarray(a, dtype=float).ravel(), np.asarray(b, dtype=float).ravel()
-    if a.size < 2 or b.size < 2:
-        raise ValueError(f"a and b need at least 2 values each, got {a.size} and {b.size}")
-    if not 0.0 < level < 1.0:
-        raise ValueError(f"level must be in (0, 1), got {level!r}")
-    rng = np.random.default_rng(seed)
-    med_a = np.median(a[rng.integers(0, a.size, size=(n_boot, a.size))], axis=1)
-    med_b = np.median(b[rng.integers(0, b.size, size=(n_boot, b.size))], axis=1)
-    alpha = (1.0 - level) / 2.0
-    low, high = np.quantile(med_b - med_a, [alpha, 1.0 - alpha])
-    return DiffCI(float(np.median(b) - np.median(a)), float(low), float(high), level, int(a.size), int(b.size))
 
 
 def claims(summaries: dict, budgets: dict) -> list:
@@ -107,7 +78,7 @@ def claims(summaries: dict, budgets: dict) -> list:
         out.append(Claim("001", "Alg. 2 reaches a higher top speed than v2", f"{ra:.2f} vs {rv:.2f} m/s",
                          f"{sa:.2f} vs {sv:.2f} m/s", bool(sa > sv), "medians over runs"))
         la, lv = np.median(a["test_length"]), np.median(v2["test_length"])
-        ci = median_diff_ci(v2["test_length"], a["test_length"])  # median(Alg. 2) - median(v2)
+        ci = bootstrap_diff_ci(v2["test_length"], a["test_length"], statistic="median")  # median(Alg. 2) - median(v2)
         out.append(Claim("001", "Alg. 2's test episodes are shorter (of 1000)", f"{la_r:.0f} vs {lv_r:.0f}",
                          f"{la:.0f} vs {lv:.0f}: difference {ci.diff:+.0f} [{ci.low:+.0f}, {ci.high:+.0f}]",
                          True if ci.high < 0 else (False if ci.low > 0 else None),
