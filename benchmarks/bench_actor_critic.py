@@ -10,7 +10,12 @@ seed). Prints, all measured in this run, on one torch thread:
    epochs, at most 64 M steps) would take at that rate. Goal: 3 minutes.
 2. the batched trainer, five seeds in one process: the same figures. Goal:
    8 minutes for five full-size seeds.
-3. the naive loop the blog's Julia code writes: one rollout at a time, one
+3. the reference: the vector environment alone (``CartPoleVecEnv``) with the
+   same number of lanes and fixed actions, and the trainer's rate as a
+   fraction of it; and the ablation's cost (the environment steps that
+   ``results/ac_ablation`` records, at the rate measured here, on one and on
+   two processes). Goal: 20 minutes.
+4. the naive loop the blog's Julia code writes: one rollout at a time, one
    single environment step and one forward pass per step, then one gradient
    per sample (two backward passes per step), accumulated. Environment steps
    per second, and the ratio of the trainer's rate to it.
@@ -135,8 +140,37 @@ def bench_naive(rollouts):
     return steps / cpu
 
 
+def bench_vecenv(lanes, steps=1000):
+    """Environment steps per CPU second of the vector environment alone (no policy, no update)."""
+    from cartpole_course.rl.vecenv import CartPoleVecEnv
+
+    env = CartPoleVecEnv(lanes, task=ActorCriticConfig.stabilised().task, autoreset_mode="next_step")
+    env.reset(seed=0)
+    actions = np.ones(lanes, dtype=np.int64)
+    t = _clock()
+    for _ in range(steps):
+        env.step(actions)
+    wall, cpu = _since(t)
+    return lanes * steps / cpu
+
+
+def ablation_projection(rate):
+    """CPU seconds that ``ac_ablation``'s stored environment steps take at ``rate`` steps per CPU second."""
+    try:
+        from cartpole_course.studies import load_results
+
+        stored = load_results("ac_ablation")
+    except FileNotFoundError:
+        return None
+    steps = sum(sum(m["env_steps_per_seed"]) for m in stored.summary["metrics"].values())
+    return steps, steps / rate
+
+
 def bench_warm_epochs(epochs, n_seeds):
     """Epochs at full depth: the stored stabilised policies, timed through the same update."""
+    from cartpole_course.rl.runtime import keep_freed_memory
+
+    keep_freed_memory()  # as the trainers do
     warm = [_warm_policy(k) for k in range(n_seeds)]
     if any(w is None for w in warm):
         return None
@@ -207,7 +241,18 @@ def main(argv=None):
     rates = {}
     for n in (1, 5):
         rates[n] = bench_warm_epochs(args.epochs, n) or bench_trainer(args.epochs, list(range(n)))
-    print("3. the naive loop (the blog's: one rollout and one sample at a time)")
+    print("3. the reference: the vector environment alone, same lanes, fixed actions")
+    for n in (1, 5):
+        env_rate = bench_vecenv(n * 128)
+        print(f"  {n * 128} lanes: {env_rate:,.0f} env steps per CPU second; the trainer ({n} seed(s)) runs at "
+              f"{rates[n] / env_rate:.1%} of it ({env_rate / rates[n]:.1f}x slower: the policy and the update)")
+    proj = ablation_projection(rates[5])
+    if proj:
+        steps, cpu_s = proj
+        print(f"  ac_ablation ({steps:,} stored env steps) at the five-seed rate: {cpu_s / 60:.1f} CPU minutes on one "
+              f"process, {cpu_s / 120:.1f} min on two (--jobs 2; its 35 runs split 18 + 17; goal: 20 minutes; "
+              f"stored: 5,851 s on one)")
+    print("4. the naive loop (the blog's: one rollout and one sample at a time)")
     naive = bench_naive(args.naive_rollouts)
     print(f"  trainer / naive, env steps per CPU second: one seed {rates[1] / naive:.0f}x, "
           f"five seeds batched {rates[5] / naive:.0f}x")

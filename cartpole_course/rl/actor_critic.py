@@ -63,7 +63,7 @@ from ..params import CartPoleParams
 from ..system.task import CartPoleTask
 from .nets import check_obs_size, init_layer, linear, mlp, register_network, sample_actions
 from .returns import reward_to_go
-from .runtime import progress_bar, torch_threads
+from .runtime import keep_freed_memory, progress_bar, torch_threads
 from .vecenv import CartPoleVecEnv, spawn_seeds
 
 __all__ = [
@@ -642,6 +642,7 @@ def train(config: ActorCriticConfig | None = None, **overrides) -> ActorCriticRe
         For a field (switch) that :class:`ActorCriticConfig` does not have.
     """
     cfg = configure(config, overrides)
+    keep_freed_memory()  # the update's large tensors reuse pages instead of faulting them in again
     task = cfg.task
     m, D = cfg.rollouts, cfg.depth
     gen = torch.Generator().manual_seed(cfg.seed)

@@ -34,7 +34,7 @@ from .actor_critic import (EPOCH_FIELDS, ActorCriticConfig, ActorCriticResult, D
 from .batched import check_seeds
 from .nets import StackedPolicy
 from .nets import sample_actions
-from .runtime import progress_bar, torch_threads
+from .runtime import keep_freed_memory, progress_bar, torch_threads
 from .vecenv import CartPoleVecEnv, spawn_seeds
 
 __all__ = ["BatchedActorCriticResult", "train_actor_critic_batched", "train_batched", "train_configs"]
@@ -119,6 +119,7 @@ def train_configs(configs, seeds=(0,)) -> list:
         if c.task != first.task or any(getattr(c, f) != getattr(first, f) for f in _SHARED):
             raise ValueError(f"configurations trained together must share the task and {', '.join(_SHARED)}")
     members = [(c, s) for c in configs for s in seeds]
+    keep_freed_memory()
     task = first.task
     S, m, D, d = len(members), first.rollouts, first.depth, task.obs_dim
     policies, values = [], []

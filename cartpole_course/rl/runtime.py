@@ -10,7 +10,7 @@ import contextlib
 import os
 import sys
 
-__all__ = ["progress_bar", "progress_wanted", "torch_threads"]
+__all__ = ["keep_freed_memory", "progress_bar", "progress_wanted", "torch_threads"]
 
 
 def progress_wanted(progress) -> bool:
@@ -71,3 +71,41 @@ def torch_threads(n):
         yield
     finally:
         torch.set_num_threads(old)
+
+
+_KEPT = None
+
+
+def keep_freed_memory() -> bool:
+    """Ask the C allocator to keep freed memory for reuse instead of returning it to the system (glibc only).
+
+    An epoch update of the blog's actor-critic makes tensors of ~10^5 rows that
+    glibc allocates with ``mmap`` and unmaps on free, so every new tensor pays
+    the kernel's page faults again (about a fifth of the update's time,
+    ``benchmarks/bench_actor_critic.py``). Raising glibc's ``mmap`` and trim
+    thresholds (``mallopt``) keeps the pages in the process instead. It changes
+    where memory comes from, never a value: the results are the same to the
+    bit. The process keeps its peak heap (a few hundred MB at the blog's size)
+    until it exits. Elsewhere than glibc (macOS, Windows, musl) this does
+    nothing and returns False. Called once per process; later calls only
+    report.
+    """
+    global _KEPT
+    if _KEPT is not None:
+        return _KEPT
+    _KEPT = False
+    if os.environ.get("CARTPOLE_COURSE_KEEP_MEMORY", "1") in ("0", "false", "False"):
+        return _KEPT
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return _KEPT
+    M_TRIM_THRESHOLD, M_TOP_PAD, M_MMAP_THRESHOLD = -1, -2, -3
+    mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
+    ok = (mallopt(M_MMAP_THRESHOLD, 1 << 30) == 1 and mallopt(M_TRIM_THRESHOLD, 2 ** 31 - 1) == 1
+          and mallopt(M_TOP_PAD, 64 << 20) == 1)
+    _KEPT = bool(ok)
+    return _KEPT

@@ -109,20 +109,63 @@ def test_policies(policies, config: ActorCriticConfig, n_episodes: int, depth: i
             "balanced": survived & ~fell, "upright_fraction": upright, "mean_abs_x": mean_abs_x}
 
 
+#: At most this many runs (configurations x seeds) in one task: a larger batch of configurations that share
+#: a task is split over its seeds, so that two processes (``--jobs 2``) share the ablation's 35 runs as
+#: 18 + 17 instead of 30 + 5. Each run is the same to the bit in any batch, so the split changes only the
+#: wall time. A fixed number, not the number of processes: a study's tasks depend on its budget only.
+RUNS_PER_TASK = 18
+
+
+def seed_chunks(n_configs: int, seeds, per_task: int = RUNS_PER_TASK) -> list:
+    """The seeds split into the fewest consecutive chunks of near-equal size with n_configs x chunk <= per_task.
+
+    >>> seed_chunks(6, [0, 1, 2, 3, 4])
+    [[0, 1, 2], [3, 4]]
+    >>> seed_chunks(1, [0, 1, 2, 3, 4])
+    [[0, 1, 2, 3, 4]]
+    """
+    seeds = list(seeds)
+    if n_configs < 1 or per_task < 1:
+        raise ValueError(f"seed_chunks needs n_configs >= 1 and per_task >= 1, got {n_configs}, {per_task}")
+    per_chunk = max(1, per_task // n_configs)
+    n = max(1, -(-len(seeds) // per_chunk))
+    bounds = [int(b) for b in np.ceil(np.arange(n + 1) * len(seeds) / n)]
+    return [seeds[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def _join_seeds(parts):
+    """One BatchedActorCriticResult from the results of the same configuration on consecutive seed chunks."""
+    if len(parts) == 1:
+        return parts[0]
+    first = parts[0]
+    return type(first)(config=first.config, seeds=[s for p in parts for s in p.seeds],
+                       curves={k: np.concatenate([p.curves[k] for p in parts]) for k in first.curves},
+                       policies=[x for p in parts for x in p.policies], values=[x for p in parts for x in p.values],
+                       env_steps=np.concatenate([p.env_steps for p in parts]),
+                       batch_steps=sum(p.batch_steps for p in parts), seconds=sum(p.seconds for p in parts))
+
+
 def _train_grouped(names, budget, seeds) -> dict:
     """Train every configuration; those that share a task are trained together (one batch, one task).
 
-    The batches are independent tasks (:func:`run_tasks`), the largest first;
-    each run is seeded on its own.
+    A batch of more than :data:`RUNS_PER_TASK` runs is split over its seeds
+    (:func:`seed_chunks`). The batches are independent tasks
+    (:func:`run_tasks`), the largest first; each run is seeded on its own, so
+    it is the same in any batch.
     """
     groups = {}
     for name in names:
         cfg = config_for(name, budget)
         groups.setdefault(repr(cfg.task), []).append((name, cfg))
-    batches = sorted(groups.values(), key=len, reverse=True)
-    trained = run_tasks([task(train_configs, [c for _, c in members], seeds) for members in batches],
+    batches = [(members, chunk) for members in groups.values() for chunk in seed_chunks(len(members), seeds)]
+    batches.sort(key=lambda b: len(b[0]) * len(b[1]), reverse=True)
+    trained = run_tasks([task(train_configs, [c for _, c in members], chunk) for members, chunk in batches],
                         "batches of configurations sharing a task")
-    return {name: res for members, results in zip(batches, trained) for (name, _), res in zip(members, results)}
+    parts = {}
+    for (members, chunk), results in zip(batches, trained):
+        for (name, _), res in zip(members, results):
+            parts.setdefault(name, []).append((chunk[0], res))
+    return {name: _join_seeds([r for _, r in sorted(parts[name], key=lambda x: x[0])]) for name in names}
 
 
 def _run_configs(names, budget, out) -> dict:
