@@ -94,3 +94,23 @@ def test_frequency_scan_checks_shapes():
         case.frequency_scan(np.zeros((2, 2)), np.zeros((2, 2)), [1.0, 1.0])
     with pytest.raises(ValueError, match="K must have shape"):
         case.frequency_scan(np.zeros((2, 2)), np.zeros((2, 1)), [1.0])
+
+
+def test_agrees_to_decimals_and_within_float32_step():
+    A, B = linearize_upright(CartPoleParams())
+    # report 003's A_0 agrees to its three decimals; its B_0 is a float32 step from ours, not eight decimals
+    assert case.agrees_to_decimals(A[1, 2], case.REPORT003["A0"][1, 2], 3)
+    assert not case.agrees_to_decimals(B[1, 0], case.REPORT003["B0"][1, 0], 8)
+    assert all(case.within_float32_step(B[i, 0], case.REPORT003["B0"][i, 0]) for i in (1, 3))
+    assert not case.within_float32_step(A[1, 2], case.REPORT003["A0"][1, 2])
+    with pytest.raises(ValueError, match="decimals"):
+        case.agrees_to_decimals(1.0, 1.0, -1)
+
+
+def test_within_spread_uses_the_percentile_range():
+    samples = np.arange(101.0)                 # percentiles are the values themselves
+    assert case.within_spread(5.0, samples) and case.within_spread(95.0, samples)
+    assert not case.within_spread(4.9, samples) and not case.within_spread(95.1, samples)
+    assert case.within_spread(1.0, samples, low=1.0, high=99.0)
+    with pytest.raises(ValueError, match="low"):
+        case.within_spread(1.0, samples, low=50.0, high=50.0)

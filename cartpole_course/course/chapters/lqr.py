@@ -10,7 +10,11 @@ shows the tables:
 * :func:`report003_hypotheses`: the obvious ways report 003's printed gain
   could have been computed from its stated weights, each tried;
 * :func:`fit_weights_to_gain` and :func:`fit_linearisation_to_riccati`: which
-  problem each printed matrix of report 003 does solve.
+  problem each printed matrix of report 003 does solve;
+* :func:`agrees_to_decimals` and :func:`within_float32_step`: when one of our
+  numbers is a number a source prints;
+* :func:`within_spread`: when a source's single number is an ordinary draw
+  from our spread over many initial states.
 
 It also holds :func:`frequency_scan`, the margins section's phase margin and
 :math:`\min_\omega |1 + L|`, read off a dense frequency response. (For the
@@ -33,9 +37,9 @@ from ...control import lqr
 from ...system.linearization import linearize_upright
 from ...params import CartPoleParams
 
-__all__ = ["BLOG_K", "REPORT003", "FrequencyScan", "blog_gain_variants", "care_residual",
+__all__ = ["BLOG_K", "REPORT003", "FrequencyScan", "agrees_to_decimals", "blog_gain_variants", "care_residual",
            "fit_linearisation_to_riccati", "fit_weights_to_gain", "frequency_scan", "max_rel_diff",
-           "report003_hypotheses", "semi_implicit_system"]
+           "report003_hypotheses", "semi_implicit_system", "within_float32_step", "within_spread"]
 
 #: The blog's printed upright gain ("Cart Pole Controllers"), in our sign a = K s.
 BLOG_K = np.array([2.06942, 3.84145, 43.32, 15.745])
@@ -60,6 +64,44 @@ def max_rel_diff(got, ref) -> float:
     if got.shape != ref.shape:
         raise ValueError(f"got has shape {got.shape} but ref has shape {ref.shape}")
     return float(np.max(np.abs(got - ref) / np.abs(ref)))
+
+
+def agrees_to_decimals(ours, printed, decimals: int) -> bool:
+    """Whether ``ours``, rounded to ``decimals`` decimals, is the number a source prints with that many.
+
+    >>> agrees_to_decimals(-0.71707317, -0.717, 3), agrees_to_decimals(0.97560976, 0.97560972, 8)
+    (True, False)
+    """
+    if not isinstance(decimals, (int, np.integer)) or decimals < 0:
+        raise ValueError(f"decimals must be an integer >= 0, got {decimals!r}")
+    return bool(np.round(float(ours), decimals) == np.round(float(printed), decimals))
+
+
+def within_float32_step(ours, printed) -> bool:
+    """Whether ``ours`` is at most one single-precision step from ``printed``.
+
+    The step is the spacing of float32 numbers at ``printed`` (about 6e-8 near
+    1): a source that computed in single precision (float32) can print digits
+    that differ from a double-precision result by that much.
+
+    >>> within_float32_step(0.97560976, 0.97560972), within_float32_step(-0.71707317, -0.717)
+    (True, False)
+    """
+    step = float(np.spacing(np.abs(np.float32(printed))))
+    return bool(abs(float(ours) - float(printed)) <= step)
+
+
+def within_spread(value, samples, low: float = 5.0, high: float = 95.0) -> bool:
+    """Whether a source's single number is an ordinary draw from ``samples``: inside their ``low``-``high``
+    percentile range (numpy's default, linear interpolation).
+
+    >>> within_spread(180, range(100, 300)), within_spread(0.23, [0.6, 5.2, 10.2])
+    (True, False)
+    """
+    if not 0.0 <= low < high <= 100.0:
+        raise ValueError(f"need 0 <= low < high <= 100, got low={low!r}, high={high!r}")
+    q_low, q_high = np.percentile(np.asarray(samples, dtype=float), [low, high])
+    return bool(q_low <= value <= q_high)
 
 
 def semi_implicit_system(params: CartPoleParams):
