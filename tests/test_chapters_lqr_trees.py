@@ -56,6 +56,14 @@ def test_iteration_stats_and_same_outcome():
     assert same_outcome(steps, np.array([[5, -1], [-1, 7]])) == 0.75
 
 
+def test_within_relative_is_relative_to_theirs():
+    from cartpole_course.chapters.lqr_trees import within_relative
+
+    assert within_relative(94.0, 89.72) and not within_relative(95.0, 89.72)      # 4.8 % and 5.9 % off
+    assert within_relative(10.5, 10.0, tol=0.05) and not within_relative(10.6, 10.0, tol=0.05)
+    assert not within_relative(float("nan"), 89.72)
+
+
 def test_report003_claims_judge_each_reading_on_its_own_maps():
     from cartpole_course.chapters.lqr_trees import REPORT003_VARIANT, report003_claims
 

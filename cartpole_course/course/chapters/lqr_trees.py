@@ -2,7 +2,8 @@
 
 * :func:`plot_tree`, :func:`plot_basin_maps`: the tree in the (theta, theta_dot) plane, and maps side by side;
 * :func:`failure_rate_bound`: an exact upper confidence bound on a failure rate from independent tests;
-* :func:`iteration_stats`, :func:`report003_claims`: the case study of report 003's variant of LQR-trees,
+* :func:`iteration_stats`, :func:`same_outcome`, :func:`within_relative`, :func:`report003_claims`: the case
+  study of report 003's variant of LQR-trees,
   under either reading of the unit of its grid's theta_dot (``"rad"``, as its text says, or ``"deg"``);
 * :func:`report003_b_formula`: the vector report 003 prints as its ``B_i``, evaluated for a robot.
 """
@@ -17,7 +18,7 @@ from ...params import CartPoleParams
 from .claims import Claim
 
 __all__ = ["REPORT003_VARIANT", "READINGS", "branch_paths", "failure_rate_bound", "funnel_ellipse", "iteration_stats",
-           "plot_basin_maps", "plot_tree", "report003_b_formula", "report003_claims", "same_outcome"]
+           "plot_basin_maps", "plot_tree", "report003_b_formula", "report003_claims", "same_outcome", "within_relative"]
 
 #: Report 003's results for its variant ("Results"): mean iterations to eps = 0.01 for the variant, for the
 #: variant with the origin as its only control point, and for its earlier plain LQR.
@@ -176,8 +177,12 @@ def same_outcome(a, b) -> float:
     return float(((np.asarray(a) >= 0) == (np.asarray(b) >= 0)).mean())
 
 
-def _close(ours, theirs, tol):
-    return bool(abs(ours - theirs) <= tol * theirs)
+def within_relative(ours: float, theirs: float, tol: float = 0.05) -> bool:
+    """Whether ``ours`` is within ``tol`` of ``theirs``, relative to ``theirs`` (0.05: within 5 %).
+
+    False when ``ours`` is nan (no state of the grid got within eps, so there is no mean to compare).
+    """
+    return bool(abs(ours - theirs) <= tol * abs(theirs))
 
 
 def report003_claims(variant, reading: str, tol: float = 0.05) -> list:
@@ -207,14 +212,14 @@ def report003_claims(variant, reading: str, tol: float = 0.05) -> list:
     pct = f"within {100 * tol:g} %"
     return [
         Claim("003", "variant: mean iterations to eps = 0.01", f"{theirs['variant']:.2f}", f"{tree_mean:.2f}",
-              _close(tree_mean, theirs["variant"], tol), f"{unit}, (theta, theta_dot) norm; {pct}"),
+              within_relative(tree_mean, theirs["variant"], tol), f"{unit}, (theta, theta_dot) norm; {pct}"),
         Claim("003", "origin as the only point: mean iterations", f"{theirs['origin_only']:.1f}", f"{lqr_mean:.2f}",
-              _close(lqr_mean, theirs["origin_only"], tol), f"{unit}; {pct}"),
+              within_relative(lqr_mean, theirs["origin_only"], tol), f"{unit}; {pct}"),
         Claim("003", "plain LQR (earlier code): mean iterations", f"{theirs['earlier_lqr']:.1f}", f"{lqr_mean:.2f}",
               None, "their earlier linearisation is not given; ours is the origin-only controller"),
         Claim("003", "the variant is only marginally faster",
               f"{theirs['variant']:.2f} vs {theirs['origin_only']:.1f}", f"{tree_mean:.2f} vs {lqr_mean:.2f}",
-              _close(tree_mean, lqr_mean, tol), f"{unit}; difference {pct}"),
+              within_relative(tree_mean, lqr_mean, tol), f"{unit}; difference {pct}"),
         Claim("003", "basin the same for LQR and the variant", "identical", f"{100 * same:.2f} % of states agree",
               same >= 0.99, f"{unit}; agree if >= 99 % of the grid has the same outcome"),
     ]
