@@ -19,9 +19,10 @@ from ...system.physics import step as physics_step
 from .claims import Claim
 from .sources import REPORT001, REPORT002, REPORT002_TABLE1
 
-__all__ = ["baseline_claims", "discounted_returns", "finite_difference_samples", "hotelling_t2",
-           "linear_softmax_samples", "mc_td_claim", "mc_td_spread", "plot_baseline", "plot_drift", "plot_separation",
-           "plot_training_curves", "plot_variance", "table1_text", "table_rows", "three_agent_range", "training_claims"]
+__all__ = ["baseline_claims", "discounted_returns", "finite_difference_samples", "gradient_check_sentences",
+           "hotelling_t2", "linear_softmax_samples", "mc_td_claim", "mc_td_sentence", "mc_td_spread", "plot_baseline",
+           "plot_drift", "plot_separation", "plot_training_curves", "plot_variance", "stabilisation_claims",
+           "table1_text", "table_rows", "three_agent_range", "training_claims"]
 
 
 def table_rows(study: VarianceStudy, limit=200, budgets=(200, 300, 500), agents=3) -> list:
@@ -142,6 +143,26 @@ def baseline_claims(baseline, many) -> list:
     ]
 
 
+def stabilisation_claims(study: VarianceStudy, window: int = 20) -> list:
+    """Report 002's two claims on when the training curves settle: sooner for shorter limits, and in
+    proportion to the limit. A curve "settles" when its mean over seeds (a ``window``-episode moving
+    average) first reaches 90 % of its limit."""
+    reach = {T: first_reach(mean_std_band(study.episode_returns[T], window)[0], 0.9 * T) for T in study.limits}
+    out = [Claim("002", "shorter limits stabilise sooner", "yes",
+                 ", ".join(f"{T}: {'never' if reach[T] is None else reach[T] + 1}" for T in study.limits),
+                 None if reach[200] is None else bool(reach[500] is None or reach[200] < reach[500]),
+                 "episodes until the mean curve reaches 90 % of its limit" if reach[200] is not None
+                 else "the 200-step curve never reaches 90 %")]
+    if None in reach.values():
+        out.append(Claim("002", "... after episodes proportional to the limit", "yes", "500 never reaches 90 %",
+                         None, "not measurable: the 500-step mean curve never reaches 90 % of 500"))
+    else:
+        ratio = (reach[500] + 1) / (reach[200] + 1)
+        out.append(Claim("002", "... after episodes proportional to the limit", "x 2.5", f"ratio {ratio:.1f}",
+                         bool(1.5 <= ratio <= 4), "a ratio between 1.5 and 4"))
+    return out
+
+
 def training_claims(study: VarianceStudy, ci_episodes, table_agree) -> list:
     """The reports' claims about trained agents, from the variance study.
 
@@ -154,8 +175,7 @@ def training_claims(study: VarianceStudy, ci_episodes, table_agree) -> list:
         Training budget -> whether report 002's row average lies in our three-agent range.
     """
     s500, s200 = study.test_scores(500), study.test_scores(200)
-    reach = {T: first_reach(mean_std_band(study.episode_returns[T], 20)[0], 0.9 * T) for T in study.limits}
-    out = [
+    return [
         Claim("001", "trained agent: average reward 500", "500",
               f"mean over seeds {s500.mean():.0f}, best {s500.max():.0f}", bool(s500.mean() >= 475),
               "the mean over seeds reaches 475"),
@@ -164,20 +184,7 @@ def training_claims(study: VarianceStudy, ci_episodes, table_agree) -> list:
               "at least half the seeds"),
         Claim("001", "repeated trainings differ", "yes", f"final scores {s500.min():.0f} to {s500.max():.0f}",
               bool(s500.max() - s500.min() > 100), "a spread of more than 100"),
-        Claim("002", "shorter limits stabilise sooner", "yes",
-              ", ".join(f"{T}: {'never' if reach[T] is None else reach[T] + 1}" for T in study.limits),
-              None if reach[200] is None else bool(reach[500] is None or reach[200] < reach[500]),
-              "episodes until the mean curve reaches 90 % of its limit" if reach[200] is not None
-              else "the 200-step curve never reaches 90 %"),
-    ]
-    if None in reach.values():
-        out.append(Claim("002", "... after episodes proportional to the limit", "yes", "500 never reaches 90 %",
-                         None, "not measurable: the 500-step mean curve never reaches 90 % of 500"))
-    else:
-        ratio = (reach[500] + 1) / (reach[200] + 1)
-        out.append(Claim("002", "... after episodes proportional to the limit", "x 2.5", f"ratio {ratio:.1f}",
-                         bool(1.5 <= ratio <= 4), "a ratio between 1.5 and 4"))
-    out += [
+        *stabilisation_claims(study),
         Claim("002", "Table 1 row averages", "3 rows",
               f"{sum(table_agree.values())}/{len(table_agree)} in our 3-agent range",
               bool(all(table_agree.values())), "every row inside the central 95 %"),
@@ -187,7 +194,6 @@ def training_claims(study: VarianceStudy, ci_episodes, table_agree) -> list:
               "the interval excludes 0" if ci_episodes.low > 0 or ci_episodes.high < 0
               else "the interval contains 0: the data cannot tell"),
     ]
-    return out
 
 
 # --------------------------------------------------------------------- Monte Carlo against TD
@@ -296,7 +302,81 @@ def mc_td_claim(sd_ratio: float) -> Claim:
                  "same states, sampled actions; TD with the policy's own value")
 
 
+def mc_td_sentence(sd_ratio: float, sd_ratio_max: float, small: float = 0.25) -> str:
+    """The lab's reading of the MC-against-TD measurement, as whole sentences for each outcome.
+
+    ``sd_ratio`` is the median over policies and states of sd(TD target) / sd(MC return), ``sd_ratio_max``
+    the largest; below ``small`` the TD target's spread counts as "a small fraction" of the return's.
+    The verdict is that of :func:`mc_td_claim` (the claim agrees when the median ratio is below 1).
+    """
+    numbers = (f"the median ratio over all policies and states is {sd_ratio:.2f}, and the largest "
+               f"{sd_ratio_max:.2f}.")
+    theorem = ("Verdict: the variance claim agrees, and with the policy's own value it is a theorem rather than "
+               "an observation.")
+    if sd_ratio < small:
+        return (f"The one-step TD target's standard deviation is a small fraction of the Monte Carlo return's: "
+                f"{numbers} One action changes the expected return little; the sum over the many actions that "
+                f"follow changes it a lot. {theorem}")
+    if sd_ratio < 1:
+        return (f"The one-step TD target's standard deviation is below the Monte Carlo return's, but not a small "
+                f"fraction of it: {numbers} {theorem}")
+    return (f"The one-step TD target's standard deviation is not below the Monte Carlo return's in these samples: "
+            f"{numbers} The law of total variance rules that out for exact values, so these estimates are too "
+            "noisy to test the claim, and the table of claims records the measurement as a disagreement.")
+
+
 # --------------------------------------------------------------------- the policy gradient, checked
+def gradient_check_sentences(p_with, p_without, p_half, h, gradient, n, n_truncated, longest,
+                             level=0.05) -> dict:
+    r"""The policy-gradient check's readings, each a whole sentence for every outcome of its test.
+
+    Parameters
+    ----------
+    p_with, p_without : float
+        p-values of Hotelling's test of the trajectory estimator with and without the factor
+        :math:`\gamma^t` against the finite differences with step ``h``.
+    p_half : float
+        p-value of the finite differences with step ``h / 2`` against those with ``h``.
+    h : float
+        The finite differences' step.
+    gradient : array_like, shape (2,)
+        The estimated gradient (its components for theta and theta_dot).
+    n, n_truncated, longest : int
+        Episodes, how many of them the time limit cut, and the longest one's steps.
+    level : float
+        A p-value above ``level`` means "the test cannot tell the two apart" (they agree).
+
+    Returns
+    -------
+    dict of str
+        ``with``, ``half``, ``cut``, ``without``, ``signs``: one or two sentences each.
+    """
+    g = np.asarray(gradient, dtype=float)
+    out = {}
+    out["with"] = (f"The trajectory estimator with the factor γᵗ and the finite differences agree "
+                   f"(p = {p_with:.2f}): these episodes cannot tell them apart." if p_with > level else
+                   f"The trajectory estimator with the factor γᵗ and the finite differences disagree "
+                   f"(p = {p_with:.2g}): a difference this large is unlikely by chance with this many episodes, "
+                   "so one of the two is biased.")
+    out["half"] = (f"Halving h to {h / 2:g} changes the finite differences by less than their noise "
+                   f"(p = {p_half:.2f}), so h = {h:g} is small enough for this comparison." if p_half > level else
+                   f"Halving h to {h / 2:g} changes the finite differences by more than their noise "
+                   f"(p = {p_half:.2g}), so at h = {h:g} they are biased, and a biased reference for the test above.")
+    out["cut"] = (f"None of the {n} episodes reached the time limit (the longest lasted {longest} steps), so the "
+                  "time-limit caveat above does not apply here." if n_truncated == 0 else
+                  f"Of the {n} episodes, {n_truncated} reached the time limit, where q depends on the steps left "
+                  "as well, and the identity holds step by step with that q.")
+    out["without"] = (f"The update without the factor γᵗ disagrees with them (p = {p_without:.1e}): it "
+                      "estimates another vector than the gradient." if p_without <= level else
+                      f"The update without the factor γᵗ agrees with them too (p = {p_without:.2f}): at "
+                      "w = 0 these episodes cannot tell it from the gradient, although the two differ in general.")
+    out["signs"] = ("Both components of the gradient are positive: pushing towards the side the pole leans, and "
+                    "more surely the faster it falls, makes episodes longer. A balancing policy starts from that "
+                    "direction." if np.all(g > 0) else
+                    f"The gradient's components are {g[0]:+.2f} (for θ) and {g[1]:+.2f} (for the angular "
+                    "velocity), not both positive: at w = 0 these episodes do not reward pushing towards the side "
+                    "the pole leans in both respects.")
+    return out
 def linear_softmax_samples(w, n, gamma, seed=0, max_steps=500, params=None) -> dict:
     r"""``n`` episodes of a two-parameter linear-softmax policy and each episode's policy-gradient samples.
 

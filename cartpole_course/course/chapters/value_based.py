@@ -14,8 +14,9 @@ from ...studies.value_based_report004 import APPLIES, FAILURE, HYPOTHESES
 from ...rl import SarsaConfig, SarsaPolicy
 from .claims import Claim
 
-__all__ = ["REPORT_SARSA_EPISODES", "cost_to_go_grid", "mountain_car_claims", "placeholders", "plot_cost_to_go",
-           "plot_tilings", "report004_claims", "report004_rows", "report004_table", "solve_rows", "stored"]
+__all__ = ["REPORT_SARSA_EPISODES", "base_failures", "cost_to_go_grid", "decay_sentences", "failing_settings",
+           "mountain_car_claims", "placeholders", "plot_cost_to_go", "plot_tilings", "q_learning_sentences",
+           "report004_claims", "report004_rows", "report004_table", "solve_rows", "stored"]
 
 
 def stored(name):
@@ -113,6 +114,65 @@ def solve_rows(metrics) -> str:
     return "\n".join(lines)
 
 
+# ----------------------------------------------------------- Q-learning against SARSA
+def q_learning_sentences(test_sarsa, test_q, ci, value_sarsa, value_q, value_random, random_length, seeds) -> dict:
+    """The reading of the live Q-learning-against-SARSA runs, each a whole sentence for every outcome.
+
+    Parameters
+    ----------
+    test_sarsa, test_q : float
+        Mean greedy test return of each learner's policies (mean over seeds).
+    ci : DiffCI
+        Paired bootstrap interval of Q-learning minus SARSA, greedy test.
+    value_sarsa, value_q : float
+        Each learner's mean ``max_a q-hat`` at the test episodes' start states.
+    value_random, random_length : float
+        The random behaviour's measured discounted return from the start, and its mean episode length.
+    seeds : int
+
+    Returns
+    -------
+    dict of str
+        ``verdict``, ``sarsa_value``, ``q_value``, ``both`` (one after the other in the text) and
+        ``summary`` (for the chapter's closing paragraph).
+    """
+    tests = f"greedy tests {test_q:.0f} against {test_sarsa:.0f} steps over {seeds} seeds"
+    if ci.low > 0:
+        verdict = "So Q-learning's greedy policies balance longer. The values the two learned say why."
+        summary = ("From the same random pushing on CartPole, Q-learning's greedy policies balance longer than "
+                   f"SARSA's ({tests}).")
+    elif ci.high < 0:
+        verdict = ("So SARSA's greedy policies balance longer, against the expectation that Q-learning's target, "
+                   "aimed at the optimal values, gives the better greedy policy. The values the two learned are "
+                   "these.")
+        summary = ("From the same random pushing on CartPole, SARSA's greedy policies balance longer than "
+                   f"Q-learning's ({tests}, Q-learning first).")
+    else:
+        verdict = ("So the data cannot tell the two learners' greedy policies apart. The values the two learned "
+                   "are these.")
+        summary = ("From the same random pushing on CartPole, the data cannot tell the two learners' greedy policies "
+                   f"apart ({tests}, Q-learning first).")
+    if value_sarsa < value_random:
+        sarsa_value = (f"SARSA's estimate at the start states, {value_sarsa:.1f} on average, is heading for the random "
+                       f"behaviour's own value there, whose measured discounted return is {value_random:.1f}: it "
+                       "started at zero and has not got there yet, and that value, not more, is what its target "
+                       "estimates.")
+    else:
+        sarsa_value = (f"SARSA's estimate at the start states, {value_sarsa:.1f} on average, has reached the random "
+                       f"behaviour's own value there, whose measured discounted return is {value_random:.1f}: that "
+                       "value is what its target estimates.")
+    q_value = (f"Q-learning's, {value_q:.1f}, is already above the random behaviour's value: it estimates the value "
+               "of a better policy, one it has never followed." if value_q > value_random else
+               f"Q-learning's, {value_q:.1f}, is not above the random behaviour's value yet, though its target aims "
+               "at the optimal values, those of a better policy.")
+    both = (f"Both greedy policies balance far longer than the random pushing that trained them "
+            f"({random_length:.0f} steps an episode)." if min(test_sarsa, test_q) >= 2 * random_length else
+            f"The two greedy policies do not both balance far longer (twice as long or more) than the random "
+            f"pushing that trained them ({random_length:.0f} steps an episode): SARSA's {test_sarsa:.0f}, "
+            f"Q-learning's {test_q:.0f}.")
+    return {"verdict": verdict, "sarsa_value": sarsa_value, "q_value": q_value, "both": both, "summary": summary}
+
+
 # ----------------------------------------------------------- report 004
 def report004_claims(r4) -> list:
     """Report 004's SARSA results beside our working SARSA's, measured as the report measures them.
@@ -176,3 +236,43 @@ def report004_table(stored) -> str:
                f"{FAILURE} on every seed)")
     return "\n".join(out)
 
+
+def failing_settings(rows) -> tuple:
+    """The settings of report 004 that alone turn our working SARSA into the report's failure.
+
+    ``rows`` is :func:`report004_rows`; a row's ``failure`` is the stored study's verdict (the mean training
+    return of the last 50 episodes at most the report's level on every seed). Returns two sorted lists: the
+    settings that fail on at least one environment, and those that fail on every environment where they apply.
+    """
+    alone = sorted({r["hypothesis"] for r in rows if r["failure"]})
+    everywhere = [h for h in alone if all(r["failure"] for r in rows if r["hypothesis"] == h)]
+    return alone, everywhere
+
+
+def base_failures(stored) -> list:
+    """The environments on which our own working configuration (the "base" rows) fails as the report's did."""
+    return [key.split("/")[0] for key, entry in stored.metrics["last_50"].items()
+            if key.endswith("/base") and entry["failure"]]
+
+
+def _environments(names) -> str:
+    """The environments in words: 'none of the environments', 'A', 'A and B' or 'A, B and C'."""
+    names = list(names)
+    if not names:
+        return "none of the environments"
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
+def decay_sentences(per_step_fails, per_episode_fails) -> tuple:
+    """The two readings of report 004's step-size schedule, as whole sentences: (the lab's, the summary's).
+
+    ``per_step_fails`` and ``per_episode_fails`` list the environments (short names) on which the schedule
+    reproduces the failure when the step size shrinks after every update and after every episode.
+    """
+    step, episode = _environments(per_step_fails), _environments(per_episode_fails)
+    reading = ("so both readings give the same verdict" if list(per_step_fails) == list(per_episode_fails) else
+               "so the verdict on the report's step-size schedule depends on which of its two sentences one follows")
+    return (f"Read per update (the stored row), the schedule reproduces the failure on {step}; read per episode, "
+            f"on {episode}, {reading}.",
+            f'The report\'s step-size schedule reproduces the failure on {step} read "after each step", and on '
+            f'{episode} read "after each epoch".')
