@@ -13,8 +13,9 @@ from ..._validate import integer
 from ...rl.stats import bootstrap_diff_ci, mean_std, paired_bootstrap_diff_ci
 from .claims import Claim
 
-__all__ = ["BLOG_PANELS", "CHOICES", "R_MAX", "ablation_rows", "action_concentration", "blog_claims",
-           "discounted_bound", "plot_bands", "report004_claims", "stuck_from", "variance_ratio_ci"]
+__all__ = ["BLOG_PANELS", "CHOICES", "R_MAX", "ablation_rows", "action_concentration", "best_lambda_words",
+           "blog_claims", "discounted_bound", "plot_bands", "ppo_words", "report004_claims", "stuck_from",
+           "variance_ratio_ci"]
 
 #: The largest reward of one step of the blog's task: 4.8²/100 + 2.
 R_MAX = 4.8 ** 2 / 100 + 2.0
@@ -71,6 +72,78 @@ CHOICES = (
 def discounted_bound(r: float, gamma: float, steps: int) -> float:
     r"""The largest value :math:`\sum_{k=1}^{n} r \gamma^{k-1} = r (1 - \gamma^n) / (1 - \gamma)`."""
     return r * (1.0 - gamma ** steps) / (1.0 - gamma)
+
+
+def best_lambda_words(best: dict) -> str:
+    """Which λ of the GAE table is best for each number N of averaged samples, as a whole sentence.
+
+    The table is estimated from random episodes in the chapter's build, so
+    the sentence is written for either outcome: the best λ growing with N,
+    as the bias-variance trade-off predicts, or not.
+
+    Parameters
+    ----------
+    best : dict
+        N -> the λ with the smallest bias² + variance / N, for increasing N (at least two).
+    """
+    if len(best) < 2:
+        raise ValueError(f"best_lambda_words needs the best λ for at least two values of N, got {best!r}")
+    ns = list(best)
+    if any(a >= b for a, b in zip(ns, ns[1:])):
+        raise ValueError(f"best_lambda_words: the values of N must increase, got {ns}")
+    listed = ", ".join(f"{best[n]:g} for N = {n}" for n in ns[:-1]) + f" and {best[ns[-1]]:g} for N = {ns[-1]}"
+    lams = [best[n] for n in ns]
+    if all(a <= b for a, b in zip(lams, lams[1:])):
+        return (f"Of the values of λ in the table, the best is {listed}: the more samples an update averages, "
+                "the larger the λ it can afford.")
+    return (f"Of the values of λ in the table, the best is {listed}. In this build the best λ does not grow "
+            "steadily with N: the bias² estimates carry a standard error (in the table) that can reorder two "
+            "values of λ whose errors are close.")
+
+
+def ppo_words(kl_clip: float, kl_plain: float, clip_percent: float, entropy_clip: float,
+              entropy_plain: float) -> dict:
+    """The PPO demonstration's three comparisons, each a whole sentence for whichever way it falls.
+
+    The runs train in the chapter's build, and another CPU may train them
+    differently, so no sentence assumes its outcome.
+
+    Parameters
+    ----------
+    kl_clip, kl_plain : float
+        Median KL(old ‖ new) per iteration with the clip and without it.
+    clip_percent : float
+        Median share (%) of a batch whose ratio lies outside 1 ± ε after the clipped update.
+    entropy_clip, entropy_plain : float
+        The policy's entropy (nats) at the last iteration, with the clip and without it.
+
+    Returns
+    -------
+    dict
+        ``"kl"``, ``"clip"`` and ``"entropy"``: one or two sentences each.
+    """
+    if kl_plain > kl_clip:
+        kl = f"That is {kl_plain / kl_clip:.2g} times as far."
+    else:
+        kl = "In these runs the clip did not make the steps smaller."
+    if clip_percent > 0:
+        clip = (f"The clip did not stop every ratio at its edge: after an update a median {clip_percent:.0f} % of "
+                "the batch lies outside 1 ± ε, carried there by the steps taken for other samples or by one step "
+                'that overshot, which is what "not enforced" means above.')
+    else:
+        clip = ("After an update the median share of the batch outside 1 ± ε is 0: in these runs the clip held "
+                "every ratio, although nothing enforces it (a step taken for one sample moves the shared weights, "
+                "and so the other samples' ratios).")
+    if entropy_plain < entropy_clip:
+        entropy = (f"The larger steps also make the policy sure of its actions sooner: at the last iteration its "
+                   f"entropy is {entropy_plain:.2f} nats without the clip and {entropy_clip:.2f} with it "
+                   "(log 2 ≈ 0.69 for a coin), a step towards the collapse onto one action that the report-004 "
+                   "section below describes.")
+    else:
+        entropy = (f"At the last iteration the policy's entropy is {entropy_plain:.2f} nats without the clip and "
+                   f"{entropy_clip:.2f} with it (log 2 ≈ 0.69 for a coin): in these runs the larger steps did "
+                   "not make the unclipped policy surer of its actions.")
+    return {"kl": kl, "clip": clip, "entropy": entropy}
 
 
 def plot_bands(ax, curves, label=None, log=False, color=None):

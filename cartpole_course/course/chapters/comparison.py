@@ -18,8 +18,8 @@ import numpy as np
 from ...compare import BALANCE_COLUMNS, SWINGUP_COLUMNS, Missing, summarize
 from ...studies.comparison import episodes_from, key
 
-__all__ = ["ArenaResults", "SWINGUP_ROWS", "best_of", "cost_rows", "mean_success", "plot_basins", "plot_learning",
-           "plot_profile", "plot_robustness"]
+__all__ = ["ArenaResults", "SWINGUP_ROWS", "best_of", "cost_rows", "learned_wins", "mean_success", "plot_basins",
+           "plot_learning", "plot_profile", "plot_robustness"]
 
 FAMILY_COLOURS = {"model-based": "tab:blue", "learned": "tab:orange", "analysis": "tab:green", "floor": "0.5"}
 
@@ -241,3 +241,26 @@ def best_of(summaries: dict, names, key: str, better: str = "max"):
     vals = {n: summaries[n][key].value for n in names if n in summaries and np.isfinite(summaries[n][key].value)}
     pick = max(vals, key=vals.get) if better == "max" else min(vals, key=vals.get)
     return pick, vals[pick]
+
+
+def learned_wins(best: dict, learned) -> tuple:
+    """The columns a learned row wins outright, and those in which it only ties for best.
+
+    Parameters
+    ----------
+    best : dict
+        Column key -> the names of the rows with the best value, ties included
+        (:func:`cartpole_course.compare.best_rows`).
+    learned : iterable of str
+        The names of the learned rows.
+
+    Returns
+    -------
+    (list of str, list of str)
+        The keys of the columns won, and of those tied. A tie is not a win: a
+        column is won only if every row that shares its best value is learned.
+    """
+    learned = set(learned)
+    reached = [k for k, names in best.items() if learned & set(names)]
+    won = [k for k in reached if set(best[k]) <= learned]
+    return won, [k for k in reached if k not in won]

@@ -16,9 +16,11 @@ from ...rl.stats import bootstrap_diff_ci, mean_std_band, moving_average
 from .claims import Claim
 from .sources import REPORT001, REPORT001_TABLE1, REPORT002
 
-__all__ = ["SLIDE_BONUS", "SLIDE_SPEED_BAND", "SLIDE_STEP_MAX", "activation_claims", "as_arrays", "claims",
+__all__ = ["SLIDE_BONUS", "SLIDE_SPEED_BAND", "SLIDE_STEP_MAX", "activation_claims", "as_arrays", "balance_claims",
+           "biased_claims", "claims", "oscillation_claims", "slide_claims",
            "oscillation_table", "per_run_table", "phase_claim", "plot_band", "plot_histograms", "plot_run_histograms",
-           "plot_runs", "plot_trace", "shaping_returns", "silent_units", "slide_phases", "slide_table"]
+           "plot_runs", "plot_trace", "shaping_returns", "shaping_verdict", "silent_units", "slide_phases",
+           "slide_table"]
 
 #: How far (m/s) the slider's speed at x = 0 may be from report 002's "close to 1.5" and still agree.
 SLIDE_SPEED_BAND = 0.3
@@ -50,94 +52,117 @@ def claims(summaries: dict, budgets: dict) -> list:
     budgets : dict
         Study name -> Budget that produced them (a claim about long training
         cannot be tested on a short budget, and says so).
+
+    The rows of each study come from :func:`balance_claims`,
+    :func:`oscillation_claims`, :func:`biased_claims` and :func:`slide_claims`.
     """
     out = []
     s = {name: {label: as_arrays(v) for label, v in labels.items()} for name, labels in summaries.items()}
     if "balance" in s:
-        b0, b1 = s["balance"]["x0=0"], s["balance"]["x0=-1"]
-        n = budgets["balance"].episodes
-        m0, m1 = np.median(b0["learned_at"]), np.median(b1["learned_at"])
-
-        def ep(m):
-            return f"> {n}" if m > n else f"{m:.0f}"
-
-        short = f"{n} training episodes are too few to test it"
-        out.append(Claim("001", "x0 = 0: a good policy by episode ~400", "~400", f"median {ep(m0)}",
-                         bool(m0 <= 1.25 * REPORT001["balance_learned_x0_0"]) if n >= 400 else None,
-                         "within 25 %" if n >= 400 else short))
-        out.append(Claim("001", "x0 = -1 learns more slowly", "~800 vs ~400", f"{ep(m1)} vs {ep(m0)}",
-                         bool(m1 > m0) if min(m0, m1) <= n else None,
-                         "median episode learned" if min(m0, m1) <= n else "neither learned within the budget"))
-        r0, r1 = np.median(b0["test_return"]), np.median(b1["test_return"])
-        target = REPORT001["balance_test_return"]
-        out.append(Claim("001", "test return ~333 (500 steps), both x0", "~333", f"{r0:.0f} / {r1:.0f}",
-                         bool(all(abs(r - target) <= 0.2 * target for r in (r0, r1))), "within 20 %"))
-        l0, l1 = np.median(b0["test_length"]), np.median(b1["test_length"])
-        out.append(Claim("001", "test episodes last 500 steps, both x0", "500", f"{l0:.0f} / {l1:.0f}",
-                         bool(min(l0, l1) >= 490), "median at least 490"))
-        d0, d1 = np.median(b0["median_distance"]), np.median(b1["median_distance"])
-        out.append(Claim("001", "the cart stays near x0 (the goal)", "-", f"|x - x0| {d0:.2f} / {d1:.2f} m",
-                         bool(max(d0, d1) < 0.5), "median distance below 0.5 m"))
+        out += balance_claims(s["balance"]["x0=0"], s["balance"]["x0=-1"], budgets["balance"].episodes)
     if "oscillation" in s:
-        a, v2 = s["oscillation"]["oscillation"], s["oscillation"]["oscillation_v2"]
-        (ra, la_r), (rv, lv_r) = REPORT001_TABLE1["oscillation"], REPORT001_TABLE1["oscillation_v2"]
-        sa, sv = np.median(a["max_speed"]), np.median(v2["max_speed"])
-        out.append(Claim("001", "Alg. 2 reaches a higher top speed than v2", f"{ra:.2f} vs {rv:.2f} m/s",
-                         f"{sa:.2f} vs {sv:.2f} m/s", bool(sa > sv), "medians over runs"))
-        la, lv = np.median(a["test_length"]), np.median(v2["test_length"])
-        ci = bootstrap_diff_ci(v2["test_length"], a["test_length"], statistic="median")  # median(Alg. 2) - median(v2)
-        out.append(Claim("001", "Alg. 2's test episodes are shorter (of 1000)", f"{la_r:.0f} vs {lv_r:.0f}",
-                         f"{la:.0f} vs {lv:.0f}: difference {ci.diff:+.0f} [{ci.low:+.0f}, {ci.high:+.0f}]",
-                         True if ci.high < 0 else (False if ci.low > 0 else None),
-                         "medians over runs; 95 % bootstrap interval of the difference (seed 0)"
-                         + ("; it includes 0: consistent with no difference" if ci.low <= 0 <= ci.high else "")))
-        runs = budgets["oscillation"].seeds
-        out.append(Claim("001", "some Alg. 2 trainings fail completely", "some of 10",
-                         f"{a['failed_runs']} of {runs}", bool(a["failed_runs"] >= 1),
-                         "last tenth of training below 100 steps"))
-        ta, tv = np.median(a["turns"]), np.median(v2["turns"])
-        out.append(Claim("001", f"both make the cart turn after a {SWEEP:g} m sweep", "yes",
-                         f"{ta:.1f} / {tv:.1f} turns per test", bool(min(ta, tv) >= 1), "median at least 1"))
-        out.append(Claim("001", "v2's training curve is spikier", "-",
-                         f"{v2['spikiness']:.2f} vs {a['spikiness']:.2f}", bool(v2["spikiness"] > a["spikiness"]),
-                         "mean jump between episodes / mean return"))
+        out += oscillation_claims(s["oscillation"]["oscillation"], s["oscillation"]["oscillation_v2"],
+                                  budgets["oscillation"].seeds)
     if "biased" in s:
-        bz = s["biased"]["biased"]
-        w = np.median(bz["within_025"])
-        out.append(Claim("002", f"biased (C = {bz['target']:g}): the cart stays near C", "-",
-                         f"{100 * w:.0f} % of the time within 0.25 m", bool(w >= 0.5), "median run at least half"))
+        out += biased_claims(s["biased"]["biased"])
     # "slide" is our reading of report 002's network (it does not say which layers become sigmoid)
     for name, tag in (("slide", "sigmoid, sigmoid: our reading"), ("slide_relu", "ReLU first layer")):
-        if name not in s:
-            continue
-        sb, sf = s[name]["best"], s[name]["final"]
-        last = sb["train_return_last_tenth"]
-        cv = float(np.std(last) / abs(np.mean(last)))
-        out.append(Claim("002", f"slide ({tag}): extreme variance between runs", "-",
-                         f"CV of final returns {cv:.2f}", bool(cv >= 0.5), "coefficient of variation at least 0.5"))
-        k = pick_slider(sb["trace_checkpoints"], sb["test_return"])
-        cps = sb["trace_checkpoints"][k]
-        sliding = bool(cps >= 4)
-        out.append(Claim("002", f"slide ({tag}): a trained policy slides end to end", "-",
-                         f"run {k}: {cps:.1f} checkpoints per test", sliding, "at least 4 per test episode"))
-        r2 = sb["trace_r2"][k]
-        out.append(Claim("002", f"slide ({tag}): x(t) like a harmonic oscillator", "-",
-                         "no oscillation" if np.isnan(r2) else f"run {k}: sine fit R² = {r2:.2f}",
-                         bool(sliding and r2 >= 0.8) if sliding else None,
-                         "R² at least 0.8" if sliding else "no run slides, so there is no oscillation to fit"))
-        sp, band = sb["trace_peak_speed"][k], SLIDE_SPEED_BAND
-        gap = abs(sp - REPORT002["slide_speed"])
-        edge = "; consistent, at the band's edge" if sliding and 0.8 * band <= gap <= band else ""
-        out.append(Claim("002", f"slide ({tag}): |x_dot| near 1.5 m/s", f"~{REPORT002['slide_speed']:g}",
-                         f"run {k}: {sp:.2f} m/s at x = 0, {gap:.2f} from {REPORT002['slide_speed']:g}",
-                         bool(gap <= band) if sliding else None,
-                         f"within {band:g} m/s{edge}" if sliding else "no run slides"))
-        full = sb["trace_full_length"][k]
-        out.append(Claim("002", f"slide ({tag}): 2500-step training holds for 3000", "yes",
-                         f"run {k}: {100 * full:.0f} % of tests reach 3000", bool(full >= 0.9), "at least 90 %"))
-        rb, rf = np.median(sb["test_return"]), np.median(sf["test_return"])
-        out.append(Claim("002", f"slide ({tag}): early stopping's best weights beat the final", "-",
-                         f"median test return {rb:.0f} vs {rf:.0f}", bool(rb > rf), "medians over runs"))
+        if name in s:
+            out += slide_claims(s[name]["best"], s[name]["final"], tag)
+    return out
+
+
+def balance_claims(b0: dict, b1: dict, n: int) -> list:
+    """Report 001's balancing claims, from the summaries (``as_arrays``) of x0 = 0 and x0 = -1 after ``n`` episodes."""
+    out = []
+    m0, m1 = np.median(b0["learned_at"]), np.median(b1["learned_at"])
+
+    def ep(m):
+        return f"> {n}" if m > n else f"{m:.0f}"
+
+    short = f"{n} training episodes are too few to test it"
+    out.append(Claim("001", "x0 = 0: a good policy by episode ~400", "~400", f"median {ep(m0)}",
+                     bool(m0 <= 1.25 * REPORT001["balance_learned_x0_0"]) if n >= 400 else None,
+                     "within 25 %" if n >= 400 else short))
+    out.append(Claim("001", "x0 = -1 learns more slowly", "~800 vs ~400", f"{ep(m1)} vs {ep(m0)}",
+                     bool(m1 > m0) if min(m0, m1) <= n else None,
+                     "median episode learned" if min(m0, m1) <= n else "neither learned within the budget"))
+    r0, r1 = np.median(b0["test_return"]), np.median(b1["test_return"])
+    target = REPORT001["balance_test_return"]
+    out.append(Claim("001", "test return ~333 (500 steps), both x0", "~333", f"{r0:.0f} / {r1:.0f}",
+                     bool(all(abs(r - target) <= 0.2 * target for r in (r0, r1))), "within 20 %"))
+    l0, l1 = np.median(b0["test_length"]), np.median(b1["test_length"])
+    out.append(Claim("001", "test episodes last 500 steps, both x0", "500", f"{l0:.0f} / {l1:.0f}",
+                     bool(min(l0, l1) >= 490), "median at least 490"))
+    d0, d1 = np.median(b0["median_distance"]), np.median(b1["median_distance"])
+    out.append(Claim("001", "the cart stays near x0 (the goal)", "-", f"|x - x0| {d0:.2f} / {d1:.2f} m",
+                     bool(max(d0, d1) < 0.5), "median distance below 0.5 m"))
+    return out
+
+
+def oscillation_claims(a: dict, v2: dict, runs: int) -> list:
+    """Report 001's claims on its two oscillation rewards, from the summaries of Algorithm 2 (``a``) and v2."""
+    out = []
+    (ra, la_r), (rv, lv_r) = REPORT001_TABLE1["oscillation"], REPORT001_TABLE1["oscillation_v2"]
+    sa, sv = np.median(a["max_speed"]), np.median(v2["max_speed"])
+    out.append(Claim("001", "Alg. 2 reaches a higher top speed than v2", f"{ra:.2f} vs {rv:.2f} m/s",
+                     f"{sa:.2f} vs {sv:.2f} m/s", bool(sa > sv), "medians over runs"))
+    la, lv = np.median(a["test_length"]), np.median(v2["test_length"])
+    ci = bootstrap_diff_ci(v2["test_length"], a["test_length"], statistic="median")  # median(Alg. 2) - median(v2)
+    out.append(Claim("001", "Alg. 2's test episodes are shorter (of 1000)", f"{la_r:.0f} vs {lv_r:.0f}",
+                     f"{la:.0f} vs {lv:.0f}: difference {ci.diff:+.0f} [{ci.low:+.0f}, {ci.high:+.0f}]",
+                     True if ci.high < 0 else (False if ci.low > 0 else None),
+                     "medians over runs; 95 % bootstrap interval of the difference (seed 0)"
+                     + ("; it includes 0: consistent with no difference" if ci.low <= 0 <= ci.high else "")))
+    out.append(Claim("001", "some Alg. 2 trainings fail completely", "some of 10",
+                     f"{a['failed_runs']} of {runs}", bool(a["failed_runs"] >= 1),
+                     "last tenth of training below 100 steps"))
+    ta, tv = np.median(a["turns"]), np.median(v2["turns"])
+    out.append(Claim("001", f"both make the cart turn after a {SWEEP:g} m sweep", "yes",
+                     f"{ta:.1f} / {tv:.1f} turns per test", bool(min(ta, tv) >= 1), "median at least 1"))
+    out.append(Claim("001", "v2's training curve is spikier", "-",
+                     f"{v2['spikiness']:.2f} vs {a['spikiness']:.2f}", bool(v2["spikiness"] > a["spikiness"]),
+                     "mean jump between episodes / mean return"))
+    return out
+
+
+def biased_claims(bz: dict) -> list:
+    """Report 002's biased reward: does the cart stay near C? From the summary of the biased runs."""
+    w = np.median(bz["within_025"])
+    return [Claim("002", f"biased (C = {bz['target']:g}): the cart stays near C", "-",
+                  f"{100 * w:.0f} % of the time within 0.25 m", bool(w >= 0.5), "median run at least half")]
+
+
+def slide_claims(sb: dict, sf: dict, tag: str) -> list:
+    """Report 002's slide-task claims for one network, from the summaries of its best (``sb``) and final weights."""
+    out = []
+    last = sb["train_return_last_tenth"]
+    cv = float(np.std(last) / abs(np.mean(last)))
+    out.append(Claim("002", f"slide ({tag}): extreme variance between runs", "-",
+                     f"CV of final returns {cv:.2f}", bool(cv >= 0.5), "coefficient of variation at least 0.5"))
+    k = pick_slider(sb["trace_checkpoints"], sb["test_return"])  # the run with the most checkpoints
+    cps = sb["trace_checkpoints"][k]
+    sliding = bool(cps >= 4)
+    out.append(Claim("002", f"slide ({tag}): a trained policy slides end to end", "-",
+                     f"run {k}: {cps:.1f} checkpoints per test", sliding, "at least 4 per test episode"))
+    r2 = sb["trace_r2"][k]
+    out.append(Claim("002", f"slide ({tag}): x(t) like a harmonic oscillator", "-",
+                     "no oscillation" if np.isnan(r2) else f"run {k}: sine fit R² = {r2:.2f}",
+                     bool(sliding and r2 >= 0.8) if sliding else None,
+                     "R² at least 0.8" if sliding else "no run slides, so there is no oscillation to fit"))
+    sp, band = sb["trace_peak_speed"][k], SLIDE_SPEED_BAND
+    gap = abs(sp - REPORT002["slide_speed"])
+    edge = "; consistent, at the band's edge" if sliding and 0.8 * band <= gap <= band else ""
+    out.append(Claim("002", f"slide ({tag}): |x_dot| near 1.5 m/s", f"~{REPORT002['slide_speed']:g}",
+                     f"run {k}: {sp:.2f} m/s at x = 0, {gap:.2f} from {REPORT002['slide_speed']:g}",
+                     bool(gap <= band) if sliding else None,
+                     f"within {band:g} m/s{edge}" if sliding else "no run slides"))
+    full = sb["trace_full_length"][k]
+    out.append(Claim("002", f"slide ({tag}): 2500-step training holds for 3000", "yes",
+                     f"run {k}: {100 * full:.0f} % of tests reach 3000", bool(full >= 0.9), "at least 90 %"))
+    rb, rf = np.median(sb["test_return"]), np.median(sf["test_return"])
+    out.append(Claim("002", f"slide ({tag}): early stopping's best weights beat the final", "-",
+                     f"median test return {rb:.0f} vs {rf:.0f}", bool(rb > rf), "medians over runs"))
     return out
 
 
@@ -335,6 +360,83 @@ def shaping_returns(states, lengths, terminated, c: float, gamma: float) -> dict
     return {"plain": plain, "potential": np.where(live, discount * (1.0 + F), 0.0).sum(axis=1),
             "bonus": np.where(live, discount * (1.0 + B), 0.0).sum(axis=1),
             "telescoped": plain - phi[:, 0] + gamma ** lengths * phi[np.arange(E), lengths]}
+
+
+#: The two discounts of the shaping comparison, and how the text names each.
+SHAPING_DISCOUNTS = ((0.99, "at γ = 0.99"), (1.0, "undiscounted"))
+
+
+def shaping_verdict(crossing: dict) -> tuple:
+    """The shaping comparison of two fixed policies in words, written for whichever way its numbers fall.
+
+    The policies are simulated in the chapter's build, so a CPU that rounds
+    differently may change their episodes; each sentence is therefore built
+    whole, its explanation included, for every outcome.
+
+    Parameters
+    ----------
+    crossing : dict
+        ``gamma -> {"gap", "pot", "bon", "c_pot", "c_bonus"}`` for gamma 0.99
+        and 1.0: the +1 reward's difference of mean returns, quiet minus
+        wobbly; how much each unit of the scale c adds to that difference
+        under the potential-based hint and under the progress bonus; and the
+        scale from which each reverses the order (``inf``: never).
+
+    Returns
+    -------
+    (str, str)
+        The verdict paragraph, and the one sentence the chapter's summary of
+        the lab gives it.
+    """
+    missing = [g for g, _ in SHAPING_DISCOUNTS if g not in crossing]
+    if missing:
+        raise ValueError(f"crossing needs the discounts {[g for g, _ in SHAPING_DISCOUNTS]}, missing {missing}")
+    (g99, at99), (g1, at1) = SHAPING_DISCOUNTS
+    gap = {g: float(crossing[g]["gap"]) for g in crossing}
+    if not (gap[g99] > 0 and gap[g1] > 0):
+        return (f"Under the +1 reward the quiet policy is not the better one under both discounts: quiet minus "
+                f"wobbly is {gap[g99]:+.3f} in the discounted return the agent trains on (γ = {g99:g}), and "
+                f"{gap[g1]:+.2f} steps undiscounted. There is no preference for a hint to reverse, so this "
+                "build's two policies cannot show what the two hints do to one.",
+                "A bonus that pays for progress without charging for regress is not a difference of potentials, "
+                "so it can change the task; this build's two policies cannot show it, as neither is the better "
+                "one under both discounts.")
+    out = [f"Under the +1 reward the quiet policy is the better one: the difference is {gap[g99]:.3f} in the "
+           f"discounted return the agent trains on (γ = {g99:g}), and {gap[g1]:.2f} steps undiscounted."]
+    c_pot = {g: float(crossing[g]["c_pot"]) for g in crossing}
+    if all(np.isinf(c) for c in c_pot.values()):  # the leftover never pushes towards the wobbly policy
+        moves = ("moves the difference towards the quiet policy" if crossing[g99]["pot"] > 0 else
+                 "does not move the difference at all")
+        out.append(f"The potential-based hint never reverses that order, for any positive c, {at99} or {at1}: "
+                   f"here the time limit's leftover {moves}.")
+    else:
+        words = {g: "never reverses it" if np.isinf(c_pot[g]) else f"reverses it only from c = {c_pot[g]:.3g} per rad"
+                 for g in c_pot}
+        out.append(f"The potential-based hint {words[g99]} {at99}, and {words[g1]} {at1}: where it reverses the "
+                   "order, the time limit's leftover has moved the difference towards the wobbly policy.")
+    c_bonus = {g: float(crossing[g]["c_bonus"]) for g in crossing}
+    hack = "That is reward hacking in its plainest form: the agent collects the hint and neglects the task."
+    if np.isfinite(c_bonus[g99]) and np.isfinite(c_bonus[g1]):
+        out.append(f"The progress bonus reverses the order from c = {c_bonus[g99]:.2f} per rad {at99} "
+                   f"({c_bonus[g1]:.2f} {at1}). Above that scale, an agent that maximises the shaped return "
+                   f"prefers the wobbly policy to the quiet one. {hack}")
+    elif np.isfinite(c_bonus[g99]) or np.isfinite(c_bonus[g1]):
+        g, at, other = (g99, at99, at1) if np.isfinite(c_bonus[g99]) else (g1, at1, at99)
+        out.append(f"The progress bonus reverses the order from c = {c_bonus[g]:.2f} per rad {at}, and for no c "
+                   f"{other}. Above that scale, an agent that maximises the return shaped {at} prefers the wobbly "
+                   f"policy to the quiet one. {hack}")
+    else:
+        out.append("The progress bonus does not reverse the order either, for any positive c: on these two "
+                   "policies wobbling does not earn enough of it to make up for the falls. It can still be "
+                   "farmed in principle, since it is not a difference of potentials.")
+    if np.isfinite(c_bonus[g99]):
+        summary = (f"A bonus that pays for progress without charging for regress can be farmed: from c = "
+                   f"{c_bonus[g99]:.2f} per rad it ranks a wobbling pole above a quiet one.")
+    else:
+        summary = ("A bonus that pays for progress without charging for regress is not a difference of "
+                   "potentials and can be farmed in principle, although on our two policies it reverses their "
+                   f"order for no c in the return the agent trains on (γ = {g99:g}).")
+    return " ".join(out), summary
 
 
 # --------------------------------------------------------------------- tables
