@@ -8,11 +8,13 @@ STAMP  := $(VENV)/.installed
 MATHJAX := book/_static/mathjax/tex-chtml.js
 JB_FLAGS := -W -n --keep-going
 
-.PHONY: help venv book book-html students exercises exercises-foreign reset-exercises handout grade chapter chromium test test-foreign test-foreign-pytest unit lab bench clean distclean
+.PHONY: help venv book book-html students exercises exercises-foreign reset-exercises handout grade chapter chromium test test-all record-outputs test-foreign test-foreign-pytest unit lab bench clean distclean
 
 help:
 	@echo "make book       build the HTML book into _build/html (executes every chapter)"
 	@echo "make test       every test: package, exercises, notebooks (nbval), book build, browser"
+	@echo "make test-all   the same, and nbval reruns every chapter (make test reruns only those unlike the record)"
+	@echo "make record-outputs  after make book: record each chapter's inputs and outputs (tests/data/chapter_outputs.json)"
 	@echo "make exercises  generate student and solution notebooks from exercises/*.md"
 	@echo "make lab        open JupyterLab on the exercises"
 	@echo "make reset-exercises  fresh student notebooks; edited ones move to exercises/kept-<time>/ first"
@@ -148,6 +150,15 @@ test: $(STAMP)
 	$(MAKE) -j3 chromium book-html exercises-foreign
 	$(BIN)/python -m pytest tests -q -n $(PYTEST_JOBS) --dist loadgroup -m "book or slow" --durations=25
 	$(MAKE) test-foreign-pytest
+
+# make test reruns under nbval only the chapters whose inputs or outputs differ from the recorded run
+# (tests/recorded_outputs.py); test-all reruns every chapter, as nbval alone would.
+test-all:
+	CARTPOLE_COURSE_RERUN_CHAPTERS=1 $(MAKE) test
+
+# After `make book`: the build's inputs and outputs, per chapter, for the next `make test` to compare with.
+record-outputs: $(STAMP)
+	$(BIN)/python tests/recorded_outputs.py --record
 
 # JupyterLab refuses to run as root unless told; a container often is root.
 lab: $(STAMP) exercises

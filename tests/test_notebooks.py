@@ -103,9 +103,22 @@ SOLUTIONS = sorted((ROOT / "exercises").glob("*.md"))
 
 @pytest.mark.parametrize("src", CHAPTERS, ids=[p.stem for p in CHAPTERS])
 def test_chapter_reruns_identically(src):
+    """The chapter's outputs are those of a second run: nbval's rerun, or a recorded earlier run of the same inputs.
+
+    A chapter whose inputs (source, package, results/, pins) are those of the run recorded in
+    tests/data/chapter_outputs.json, and whose build printed the recorded outputs, has run twice with the same
+    outputs: the build is the second run (tests/recorded_outputs.py). Every other chapter is rerun under nbval.
+    ``CARTPOLE_COURSE_RERUN_CHAPTERS=1`` (``make test-all``) reruns every chapter.
+    """
+    import recorded_outputs
+
     nb = executed_chapter(src)
     if nb is None:
         missing(f"no executed copy of {src.relative_to(ROOT)} in {BUILD.name}/: run `make book` first")
+    if os.environ.get(recorded_outputs.FORCE_VARIABLE, "") in ("", "0"):
+        same, _ = recorded_outputs.same_as_recorded(src, nb)
+        if same:
+            return
     fd, name = tempfile.mkstemp(prefix=f"_nbval_{src.stem}_", suffix=".ipynb", dir=src.parent)
     os.close(fd)
     copy = Path(name)
