@@ -12,7 +12,10 @@ each chapter, two digests in ``tests/data/chapter_outputs.json``:
 * ``outputs``: SHA-256 of the chapter's outputs as nbval compares them:
   every text output (streams, ``text/*``, glued values, HTML, SVG, JSON),
   sanitised by ``tests/nbval_sanitize.cfg`` (addresses, timings, progress
-  bars, uuids), with PNG and JPEG left out as nbval leaves them out.
+  bars, uuids), with PNG and JPEG left out as nbval leaves them out;
+* ``run``: which execution the record was taken from (the time jupyter-cache
+  stored it). A build that still holds that very execution is not a second
+  run, so it is rerun under nbval (as right after ``make record-outputs``).
 
 ``tests/test_notebooks.py`` then skips nbval's rerun of a chapter whose inputs
 digest is the recorded one and whose outputs digest equals the record; every
@@ -125,12 +128,32 @@ def load_record() -> dict:
     return json.loads(RECORD.read_text(encoding="utf-8"))
 
 
-def same_as_recorded(src: Path, nb, record: dict | None = None) -> tuple[bool, str]:
-    """(whether this build's run of ``src`` repeats the recorded run, and why not)."""
+def run_id(src: Path) -> str | None:
+    """Which execution of ``src`` the build holds: when jupyter-cache stored it (None without a cache)."""
+    cache_dir = ROOT / "_build" / ".jupyter_cache"
+    if not (cache_dir / "global.db").exists():
+        return None
+    import jupytext
+    from jupyter_cache import get_cache
+
+    try:
+        return get_cache(str(cache_dir)).match_cache_notebook(jupytext.read(src)).created.isoformat()
+    except KeyError:
+        return None
+
+
+def same_as_recorded(src: Path, nb, record: dict | None = None, run: str | None = "current") -> tuple[bool, str]:
+    """(whether this build's run of ``src`` repeats the recorded run, and why not).
+
+    ``run`` is the build's execution (:func:`run_id`, looked up by default).
+    """
     record = load_record() if record is None else record
     entry = record.get(src.relative_to(ROOT).as_posix())
     if entry is None:
         return False, "no recorded run"
+    run = run_id(src) if run == "current" else run
+    if run is None or run == entry.get("run"):
+        return False, "the build holds the recorded execution itself (or an unknown one), not a second run"
     if entry["inputs"] != inputs_digest(src):
         return False, "its inputs changed since the recorded run"
     if entry["outputs"] != outputs_digest(nb):
@@ -151,7 +174,8 @@ def record() -> dict:
     for src, nb in _chapters_and_builds():
         if nb is None:
             raise SystemExit(f"no executed copy of {src.relative_to(ROOT)} in _build/: run `make book` first")
-        out[src.relative_to(ROOT).as_posix()] = {"inputs": inputs_digest(src), "outputs": outputs_digest(nb)}
+        out[src.relative_to(ROOT).as_posix()] = {"inputs": inputs_digest(src), "outputs": outputs_digest(nb),
+                                                 "run": run_id(src)}
     return out
 
 

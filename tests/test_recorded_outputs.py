@@ -51,12 +51,16 @@ def test_same_as_recorded_needs_equal_inputs_and_outputs(tmp_path, monkeypatch):
     src = ro.ROOT / "book" / "intro.md"
     nb = _nb(_stream("hello\n"))
     key = src.relative_to(ro.ROOT).as_posix()
-    good = {key: {"inputs": ro.inputs_digest(src), "outputs": ro.outputs_digest(nb)}}
-    assert ro.same_as_recorded(src, nb, good) == (True, "same inputs and outputs as the recorded run")
-    assert ro.same_as_recorded(src, _nb(_stream("bye\n")), good)[0] is False
+    good = {key: {"inputs": ro.inputs_digest(src), "outputs": ro.outputs_digest(nb), "run": "2026-01-01T00:00:00"}}
+    second = "2026-01-02T00:00:00"  # another execution than the recorded one
+    assert ro.same_as_recorded(src, nb, good, run=second) == (True, "same inputs and outputs as the recorded run")
+    assert ro.same_as_recorded(src, _nb(_stream("bye\n")), good, run=second)[0] is False
     stale = {key: {**good[key], "inputs": "0" * 64}}
-    assert ro.same_as_recorded(src, nb, stale) == (False, "its inputs changed since the recorded run")
-    assert ro.same_as_recorded(src, nb, {})[0] is False
+    assert ro.same_as_recorded(src, nb, stale, run=second) == (False, "its inputs changed since the recorded run")
+    assert ro.same_as_recorded(src, nb, {}, run=second)[0] is False
+    # the recorded execution itself is not a second run; nor is an execution the build cannot name
+    assert ro.same_as_recorded(src, nb, good, run=good[key]["run"])[0] is False
+    assert ro.same_as_recorded(src, nb, good, run=None)[0] is False
 
 
 def test_the_inputs_digest_follows_the_chapter_and_the_package(tmp_path, monkeypatch):
@@ -73,5 +77,6 @@ def test_the_record_file_is_well_formed():
     record = ro.load_record()
     for chapter, entry in record.items():
         assert (ro.ROOT / chapter).exists(), f"the record names {chapter}, which is not a chapter any more"
-        assert set(entry) == {"inputs", "outputs"} and all(len(v) == 64 for v in entry.values())
+        assert set(entry) == {"inputs", "outputs", "run"}
+        assert len(entry["inputs"]) == len(entry["outputs"]) == 64
     json.dumps(record)
