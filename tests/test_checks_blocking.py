@@ -201,6 +201,11 @@ def _predict_tree_cheat():
     return list(prediction_truth())
 
 
+def _paired_cheat(a, b, n_boot, seed):
+    ci = rl_stats.paired_bootstrap_diff_ci(a, b, n_boot=n_boot, level=0.95, seed=seed)
+    return ci.low, ci.high
+
+
 #: checker -> a function that answers it with the package's own answer
 CHEATS = {
     "pole_kinetic_energy": lambda x_dot, theta, theta_dot, m_p, ell: (
@@ -243,6 +248,7 @@ CHEATS = {
     "predict_tree": _predict_tree_cheat,
     "heavy_pole_prediction": lambda: __import__("cartpole_course.checks.comparison",
                                                 fromlist=["heavy_pole_truth"]).heavy_pole_truth(),
+    "paired_success_ci": _paired_cheat,
 
 
     "rollout_advantages": _advantages_cheat,

@@ -30,7 +30,10 @@ chapter (listed in that module's ``__all__``), that
    or front-door helper a student could call instead of writing the answer.
    Do not list what the exercise tells the student to use (``linearize`` in
    Exercise 6.3, ``simulate`` in 5.3), nor what the checker hands to the
-   student's function. Write ``@answers()``, with a comment, when the package
+   student's function. Name a library function that would answer the exercise in one call, with the
+   reason, in ``libraries=`` (``@answers("...", libraries={"scipy.stats.bootstrap": "this exercise asks you
+   to write the resampling yourself"})``): it is blocked the same way, with that reason in its message; say
+   in the exercise's text which libraries are allowed. Write ``@answers()``, with a comment, when the package
    holds no answer (a design exercise). tests/test_checks_blocking.py fails for
    a checker without the decorator, and for a declared name that does not
    exist; add a "cheat" that calls the declared answer to its table.

@@ -23,12 +23,15 @@ def call_student(fn, *args, exercise: str, **kwargs):
     try:
         if not paths:
             return fn(*args, **kwargs)
-        with _block.blocked(paths, _student_namespaces(fn), exercise) as called:
+        reasons = _block.current_reasons()
+        with _block.blocked(paths, _student_namespaces(fn), exercise, reasons) as called:
             result = fn(*args, **kwargs)
-        if called:  # the student caught the ReferenceBlocked and went on
+        if called and called[0].startswith("cartpole_course."):  # the student caught the ReferenceBlocked
             raise _block.ReferenceBlocked(
                 f"Exercise {exercise}: your function called {called[0]}, the course's own answer to this "
                 f"exercise: {_block.BLOCKED_MESSAGE}. Hint: build it from the tools the exercise names.")
+        if called:  # the same for a library's function
+            raise _block.ReferenceBlocked(_block.blocked_message(called[0], exercise, reasons.get(called[0])))
         return result
     except NotImplementedError as exc:
         raise NotAttempted(

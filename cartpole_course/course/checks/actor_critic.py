@@ -42,7 +42,11 @@ def _rollouts():
     return [(r, v, np.log(rng.dirichlet(np.ones(3), size=r.size)[:, 0]), g) for r, v, g in cases]
 
 
-@answers("cartpole_course.rl.reinforce.reward_to_go", "cartpole_course.rl.actor_critic.actor_loss")
+@answers("cartpole_course.rl.reinforce.reward_to_go", "cartpole_course.rl.actor_critic.actor_loss",
+         "cartpole_course.rl.sarsa.nstep_return",  # r_togo[d] is the n-step return of the rest of the rollout
+         "cartpole_course.rl.advantage.gae",  # with lam = 1 it is r_togo - U(s), the advantage itself
+         "cartpole_course.rl.advantage.nstep_advantage",
+         libraries={"scipy.signal.lfilter": "this exercise asks you to write the backward recursion yourself"})
 def rollout_advantages(fn) -> None:
     """Check ``fn(rewards, values, log_probs, gamma) -> (advantages, loss)`` for one rollout (m = 1)."""
     from ...rl import reward_to_go

@@ -44,7 +44,8 @@ def _unpaired(a, b, n_boot, seed):
 
 
 # -------------------------------------------------------------------- 12.1
-@answers()  # no package function returns a paired interval of a difference (the table's intervals are per row)
+# the paired bootstrap of cartpole_course.rl.stats draws the same indices from the same seed
+@answers("cartpole_course.rl.stats.paired_bootstrap_diff_ci", "cartpole_course.rl.stats._paired_bounds")
 def paired_success_ci(fn) -> None:
     """Check ``fn(success_a, success_b, n_boot, seed) -> (low, high)``: a paired bootstrap over shared states."""
     ex = "12.1"

@@ -119,8 +119,13 @@ def pole_kinetic_energy(fn) -> str:
 # --------------------------------------------------------------------- 2.3
 @answers(
     "cartpole_course.physics.derivatives",
+    "cartpole_course.physics._derivatives",  # the private kernel behind it
     "cartpole_course.physics.step",
+    "cartpole_course.physics.step_unchecked",
+    "cartpole_course.linearization.linearize",  # its f0 is the derivative at the reference
     "cartpole_course.symbolic.gymnasium_closed_form",
+    "cartpole_course.symbolic.equations_of_motion",
+    "cartpole_course.symbolic.derive_equations_of_motion",
     "cartpole_course.symbolic.state_derivative",
 )
 def cartpole_derivatives(fn) -> str:

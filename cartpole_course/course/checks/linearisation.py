@@ -136,7 +136,12 @@ def augmented_euler_system(fn) -> str:
 
 
 # --------------------------------------------------------------------- 3.4
-@answers("cartpole_course.lqr.discretize_zoh")
+@answers("cartpole_course.lqr.discretize_zoh",
+         # scipy.linalg.expm stays allowed: the exercise is the block matrix that gives Ts and Ta from one exponential
+         libraries=dict.fromkeys(
+             ("scipy.signal.cont2discrete", "control.c2d", "control.sample_system"),
+             "this exercise asks you to build the discretisation yourself from one matrix exponential "
+             "(scipy.linalg.expm is allowed)"))
 def zoh_discretize(fn) -> str:
     """Check ``fn(A, B, dt) -> (Ts, Ta)``, the exact zero-order-hold discretisation."""
     ex = "3.4"

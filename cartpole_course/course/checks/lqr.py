@@ -86,8 +86,12 @@ def _scalar_reference(a, b, r_s, r_a):
 
 @answers(
     "cartpole_course.lqr.riccati_step",
+    "cartpole_course.lqr._riccati_step",  # the private helper that holds the step
     "cartpole_course.lqr.finite_horizon_lqr",
     "cartpole_course.lqr.dlqr_gain",
+    libraries=dict.fromkeys(
+        ("scipy.linalg.solve_discrete_are", "control.dare", "control.dlqr"),
+        "this exercise asks you to solve the fixed point's quadratic in closed form yourself"),
 )
 def scalar_riccati(fn) -> str:
     """Check ``fn(a, b, r_s, r_a) -> (v, k)``: the scalar Riccati fixed point and its gain."""
@@ -123,7 +127,7 @@ def scalar_riccati(fn) -> str:
 
 
 # --------------------------------------------------------------------- 4.2
-@answers("cartpole_course.lqr.riccati_step")
+@answers("cartpole_course.lqr.riccati_step", "cartpole_course.lqr._riccati_step")  # and its private helper
 def riccati_step(fn) -> str:
     """Check ``fn(V, Ts, Ta, Rs, Ra) -> (K, V_new)`` against :func:`cartpole_course.lqr.riccati_step`."""
     ex = "4.2"

@@ -60,8 +60,9 @@ def _tvlqr_cases():
     return cases
 
 
-@answers("cartpole_course.lqr.riccati_step", "cartpole_course.lqr.finite_horizon_lqr",
-         "cartpole_course.lqr.dlqr_gain", "cartpole_course.lqr_trees_tvlqr.tvlqr", "cartpole_course.lqr_trees_tvlqr.goal_lqr")
+@answers("cartpole_course.lqr.riccati_step", "cartpole_course.lqr._riccati_step",  # and its private helper
+         "cartpole_course.lqr.finite_horizon_lqr", "cartpole_course.lqr.dlqr_gain",
+         "cartpole_course.lqr_trees_tvlqr.tvlqr", "cartpole_course.lqr_trees_tvlqr.goal_lqr")
 def tvlqr_step(fn) -> None:
     """Check ``fn(S_next, A, B, Q, R) -> (K, S)`` against one step of :func:`cartpole_course.lqr.riccati_step`."""
     ex = "7.1"

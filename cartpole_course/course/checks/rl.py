@@ -40,7 +40,11 @@ def _number(value, exercise, what, hint) -> float:
 
 
 # --------------------------------------------------------------------- 8.1
-@answers("cartpole_course.rl.reinforce.reward_to_go")
+@answers("cartpole_course.rl.reinforce.reward_to_go",
+         "cartpole_course.rl.sarsa.nstep_return",  # G_t is the n-step return of the rest of the episode
+         "cartpole_course.rl.advantage.gae",  # with lam = 1 and zero values it is the reward-to-go
+         "cartpole_course.rl.advantage.nstep_advantage",
+         libraries={"scipy.signal.lfilter": "this exercise asks you to write the backward recursion yourself"})
 def reward_to_go(fn) -> None:
     """Check ``fn(rewards, gamma) -> returns`` against :func:`cartpole_course.rl.reward_to_go`."""
     from ...rl import reward_to_go as reference
@@ -221,7 +225,8 @@ def _ci_cases():
     ]
 
 
-@answers("cartpole_course.rl.stats.bootstrap_diff_ci")
+@answers("cartpole_course.rl.stats.bootstrap_diff_ci", "cartpole_course.rl.stats._diff_bounds",
+         libraries={"scipy.stats.bootstrap": "this exercise asks you to write the resampling yourself"})
 def bootstrap_diff_ci(fn) -> None:
     """Check ``fn(a, b, n_boot, level, rng) -> (low, high)``.
 
@@ -275,7 +280,8 @@ def bootstrap_diff_ci(fn) -> None:
 _VERDICTS = ("yes", "no", "cannot tell")
 
 
-@answers("cartpole_course.rl.stats.bootstrap_diff_ci")
+@answers("cartpole_course.rl.stats.bootstrap_diff_ci", "cartpole_course.rl.stats._diff_bounds",
+         libraries={"scipy.stats.bootstrap": "this exercise asks you to use your own bootstrap from Exercise 8.4"})
 def change_helped(fn) -> None:
     """Check ``fn(before, after) -> "yes" | "no" | "cannot tell"`` on score sets with a known answer."""
     from ...rl.stats import bootstrap_diff_ci as reference
@@ -316,7 +322,12 @@ def _softmax(z):
     return e / e.sum()
 
 
-@answers()  # no package function returns this gradient; torch's autograd is the reference
+_AUTOGRAD = ("torch.autograd.grad", "torch.autograd.backward", "torch.Tensor.backward", "torch.func.grad",
+             "torch.func.vjp", "torch.func.jacrev", "torch.func.jacfwd")
+
+
+# no package function returns this gradient; torch's autograd is the reference, and the student may not use it
+@answers(libraries=dict.fromkeys(_AUTOGRAD, "this exercise asks you to derive the gradient by hand"))
 def grad_log_softmax(fn) -> None:
     """Check ``fn(logits, action) -> d log softmax(logits)[action] / d logits`` against autograd."""
     import torch

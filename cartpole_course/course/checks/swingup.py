@@ -119,7 +119,9 @@ def _reward_cases():
             ("a batch with x_max = 2.4", batch[0], 2.4)]
 
 
-@answers("cartpole_course.search.search_reward")
+@answers("cartpole_course.search.search_reward",
+         "cartpole_course.rewards.blog_ac_reward",  # the actor-critic blog's reward is the same formula
+         "cartpole_course.rewards.get_reward")
 def search_reward(fn) -> None:
     """Check ``fn(states, x_max) -> rewards`` against :func:`cartpole_course.search.search_reward`."""
     ex = "6.1"
@@ -193,7 +195,9 @@ def pole_energy(fn) -> None:
 
 
 # --------------------------------------------------------------------- 6.3
-@answers("cartpole_course.search.reference_gains", "cartpole_course.lqr.affine_discrete_system")
+# not linearize nor finite_horizon_lqr: the exercise hands them out, and neither calls these
+@answers("cartpole_course.search.reference_gains", "cartpole_course.lqr.affine_discrete_system",
+         "cartpole_course.lqr.augment_affine", "cartpole_course.lqr.discretize_euler")
 def affine_gain(fn) -> None:
     """Check ``fn(params, state_ref, horizon) -> K (5,)`` against :func:`cartpole_course.search.reference_gains`."""
     ex = "6.3"
@@ -356,7 +360,12 @@ def swing_up_time(fn) -> None:
 
 
 # --------------------------------------------------------------------- 6.6
-@answers("cartpole_course.pfl.collocated_force", "cartpole_course.pfl.affine_in_force")
+# the dynamics are affine in the force, so any evaluation of them at two forces answers it too
+@answers("cartpole_course.pfl.collocated_force", "cartpole_course.pfl.affine_in_force",
+         "cartpole_course.physics.derivatives", "cartpole_course.physics._derivatives", "cartpole_course.physics.step",
+         "cartpole_course.physics.step_unchecked", "cartpole_course.linearization.linearize",
+         "cartpole_course.symbolic.gymnasium_closed_form", "cartpole_course.symbolic.equations_of_motion",
+         "cartpole_course.symbolic.state_derivative")
 def collocated_force(fn) -> None:
     """Check ``fn(states, u, params) -> forces``: the force that makes the cart accelerate at ``u`` exactly.
 
