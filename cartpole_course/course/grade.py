@@ -58,8 +58,12 @@ class Row:
 _CHECKS = None
 
 
-def kernel_setup(names=None) -> None:
+def kernel_setup(names=None, first_answers=None) -> None:
     """First cell of every graded notebook: blocking on, figures off screen, the real checkers kept.
+
+    ``first_answers`` are the predictions' first answers recorded in the
+    submitted notebook (:mod:`cartpole_course.checks._first`): the checks judge
+    those, not a later answer the notebook holds now.
 
     ``names`` are the checkers the notebook's checks call (None: every one). Only
     those are looked up, and so loaded: a checker module is imported on first use
@@ -75,6 +79,9 @@ def kernel_setup(names=None) -> None:
     from . import checks
 
     checks.set_blocking(True)
+    from .checks import _first
+
+    _first.use_recorded(first_answers or {})
     wanted = [n for n in dir(checks) if not n.startswith("__")] if names is None else names
     _CHECKS = types.SimpleNamespace(**{n: getattr(checks, n) for n in wanted if hasattr(checks, n)})
 
@@ -205,7 +212,11 @@ def grading_notebook(student_nb, source: dict):
     checks = {c["grade_id"]: c for c in source["checks"]}
     by_source = {c["source"]: gid for gid, c in checks.items()}
     names = checker_names(c["source"] for c in source["checks"])
-    cells = [nbformat.v4.new_code_cell(f"import cartpole_course.grade as {_GRADER}\n{_GRADER}.kernel_setup({names!r})")]
+    from .checks._first import recorded_in
+
+    first = recorded_in(student_nb)  # the predictions' first answers, as the student's checks recorded them
+    cells = [nbformat.v4.new_code_cell(f"import cartpole_course.grade as {_GRADER}\n"
+                                       f"{_GRADER}.kernel_setup({names!r}, first_answers={first!r})")]
     plan, placed, origin = {}, set(), {}
     present = {_is_check_cell(c, set(checks), by_source) for c in student_nb.cells}
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from ._block import answers
 from ._core import CheckFailed, call_student, passed
+from ._first import judge_first
 
 __all__ = ["gentle_gain", "heavy_pole_prediction", "paired_success_ci", "uncertain_length_choice"]
 
@@ -161,6 +162,7 @@ def heavy_pole_prediction(fn) -> None:
     if not isinstance(got, dict) or set(got) != set(HEAVY):
         raise CheckFailed(f"Exercise {ex}: return a dict with one True/False per contestant {list(HEAVY)}, "
                           f"got {got!r}. Hint: {hint}")
+    got = judge_first(ex, {n: bool(got[n]) for n in HEAVY})  # a prediction counts on its first answer
     truth = heavy_pole_truth()
     if any(bool(got[n]) != truth[n] for n in HEAVY):
         raise CheckFailed(f"Exercise {ex}: your prediction does not match what the arena measures with the pole "

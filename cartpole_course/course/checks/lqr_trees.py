@@ -20,6 +20,7 @@ from ...params import CartPoleParams
 from ...system.simulate import simulate, wrap_angle
 from ._block import answers
 from ._core import CheckFailed, call_student, compare_arrays, passed
+from ._first import judge_first
 
 __all__ = ["tvlqr_step", "select_node", "shrink_levels", "predict_tree"]
 
@@ -241,6 +242,7 @@ def predict_tree(fn) -> None:
     if pred.shape != (n,):
         raise CheckFailed(f"Exercise {ex}: return {n} booleans, got {pred.size}. Hint: one "
                           "per state, in the order given.")
+    pred = np.asarray(judge_first(ex, pred.tolist()), dtype=bool)  # a prediction counts on its first answer
     truth = prediction_truth()
     wrong = np.flatnonzero(pred != truth)
     if wrong.size > 1:

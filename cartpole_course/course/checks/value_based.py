@@ -15,6 +15,7 @@ import numpy as np
 
 from ._block import answers
 from ._core import CheckFailed, call_student, compare_arrays, passed
+from ._first import judge_first
 from .rl import _matches as _same, _then
 
 __all__ = ["tile_indices", "sarsa_update", "epsilon_greedy_action", "read_cost_to_go", "diagnose_report004"]
@@ -217,6 +218,8 @@ def read_cost_to_go(fn) -> None:
     if steps < 0:  # a sign slip, said whatever the map reads: it gives nothing of the answer away
         raise CheckFailed(f"Exercise {ex}: 'steps_from_rest' is negative: that is the value q itself, and the "
                           f"cost-to-go is its negative. Hint: {hint}")
+    got = judge_first(ex, {**{k: got[k] for k in expected}, "steps_from_rest": steps})  # a reading counts once
+    steps = float(got["steps_from_rest"])
     wrong = not 0.75 * expected["steps_from_rest"] <= steps <= 1.25 * expected["steps_from_rest"]
     wrong |= any(got[key] != expected[key] for key in ("first_push", "left_wall_or_valley", "moving_right_helps"))
     if wrong:  # one message for every wrong reading: it says neither the map's values nor which answer is off
@@ -269,6 +272,7 @@ def diagnose_report004(fn) -> None:
         if got[label] not in names:
             raise CheckFailed(f"Exercise {ex}: curve {label}: say one of {sorted(names)}, got {got[label]!r}. "
                               "Hint: use the three names of the exercise, each for one curve.")
+    got = judge_first(ex, {label: got[label] for label in DIAGNOSIS})  # a diagnosis counts on its first answer
     if any(got[label] != DIAGNOSIS[label] for label in DIAGNOSIS):
         raise CheckFailed(f"Exercise {ex}: your diagnosis does not match the study that made the curves. The "
                           "check does not say which answer is off, nor how many: go back to what each setting "
