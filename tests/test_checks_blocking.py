@@ -207,6 +207,17 @@ def _paired_cheat(a, b, n_boot, seed):
 
 
 #: checker -> a function that answers it with the package's own answer
+def _length_cheat():  # the checker's own measurement, called for both rows
+    from cartpole_course import compare
+    from cartpole_course.checks.comparison import worst_length_success
+
+    def worst(name):
+        return worst_length_success(compare.build_contestants(names=[name])[0][0])
+
+    return {"choice": "clamped LQR", "property": "worst_length_success", "value": worst("clamped LQR"),
+            "alternative": "REINFORCE", "alternative_value": worst("REINFORCE")}
+
+
 CHEATS = {
     "pole_kinetic_energy": lambda x_dot, theta, theta_dot, m_p, ell: (
         sym.pole_translational_kinetic_energy() + sym.pole_rotational_kinetic_energy()),
@@ -249,6 +260,7 @@ CHEATS = {
     "heavy_pole_prediction": lambda: __import__("cartpole_course.checks.comparison",
                                                 fromlist=["heavy_pole_truth"]).heavy_pole_truth(),
     "paired_success_ci": _paired_cheat,
+    "uncertain_length_choice": _length_cheat,
 
 
     "rollout_advantages": _advantages_cheat,

@@ -23,8 +23,24 @@ def heavy_ok():  # what the arena finds (the checker's heavy_pole_truth is block
     return {"clamped LQR": True, "MPC": True, "LQR on 2 forces": True, "random": False}
 
 
+def _worst(name):  # the measurement the exercise asks for, written as a student would
+    from cartpole_course import compare
+
+    contestant = compare.build_contestants(names=[name])[0][0]
+    trial = compare.balance_trial(100)
+    nominal = compare.Plant().params.length
+    return min(float(compare.run(contestant, trial, compare.Plant().replace(length=nominal * f)).success.mean())
+               for f in (0.7, 1.3))
+
+
+def _defence(choice, alternative, prop="worst_length_success", value=None, alternative_value=None):
+    return {"choice": choice, "property": prop, "value": _worst(choice) if value is None else value,
+            "alternative": alternative,
+            "alternative_value": _worst(alternative) if alternative_value is None else alternative_value}
+
+
 def length_ok():
-    return "clamped LQR"
+    return _defence("clamped LQR", "REINFORCE")
 
 
 # ------------------------------------------------------------ plausible mistakes
@@ -57,12 +73,28 @@ def heavy_missing_one():
     return {"clamped LQR": True, "MPC": True}
 
 
-def length_learned():  # fails some nominal starts already
-    return "REINFORCE"
+def length_learned():  # fails some starts at both ends of the range
+    return _defence("REINFORCE", "random")
 
 
 def length_ideal():  # the reference row without the actuator limit
-    return "LQR"
+    return _defence("LQR", "REINFORCE", value=1.0)
+
+
+def length_wrong_property():  # a true number, but not the one that decides the question
+    return _defence("clamped LQR", "REINFORCE", prop="nominal_success")
+
+
+def length_guessed():  # read off the figure at x0.71 / x1.41, not measured at x0.7 / x1.3
+    return _defence("clamped LQR", "n-step SARSA", alternative_value=0.99)
+
+
+def length_no_contrast():  # two rows the change does not hurt: the comparison shows nothing
+    return _defence("clamped LQR", "MPC")
+
+
+def length_name_only():  # the old answer: a name without a defence
+    return "clamped LQR"
 
 
 CASES = [
@@ -70,7 +102,10 @@ CASES = [
     ("gentle_gain", "12.2", gentle_ok, [(gentle_report002, "peak force"), (gentle_wrong_sign, "sign convention")]),
     ("heavy_pole_prediction", "12.3", heavy_ok, [(heavy_all_fail, "does not match what the arena measures"),
                                                  (heavy_missing_one, "one True/False")]),
-    ("uncertain_length_choice", "12.4", length_ok, [(length_learned, "wanted at least"), (length_ideal, "limit")]),
+    ("uncertain_length_choice", "12.4", length_ok, [
+        (length_learned, "wanted at least"), (length_ideal, "limit"), (length_wrong_property, "does not decide"),
+        (length_guessed, "not what the arena measures"), (length_no_contrast, "as robust"),
+        (length_name_only, "return a dict")]),
 ]
 
 globals().update(checker_contract(comparison_checks, CASES))

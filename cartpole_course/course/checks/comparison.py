@@ -173,38 +173,95 @@ def heavy_pole_prediction(fn) -> None:
 
 
 # -------------------------------------------------------------------- 12.4
-@answers()  # a choice to defend: the checker runs it; no package function makes the choice
+#: The measured properties a defence of 12.4 may rest on; only the first decides the question asked.
+LENGTH_PROPERTIES = {
+    "worst_length_success": "the smaller success rate over the first 100 starts at x0.7 and x1.3",
+    "nominal_success": "the success rate on the nominal pole",
+    "peak_force": "the largest force on the nominal pole",
+    "design_steps": "the environment steps the row needed to be designed or trained",
+}
+#: How far a stated success rate may be from the arena's (one start in 100, and room for another CPU's rounding).
+LENGTH_RATE_TOLERANCE = 0.015
+
+
+def worst_length_success(contestant) -> float:
+    """The smaller success rate of ``contestant`` over the first 100 balance starts at the two lengths of 12.4."""
+    from ...compare import Plant, balance_trial, run
+
+    trial = balance_trial(LENGTH_EPISODES)
+    return min(float(run(contestant, trial, Plant().replace(length=Plant().params.length * f)).success.mean())
+               for f in LENGTH_FACTORS)
+
+
+@answers("cartpole_course.checks.comparison.worst_length_success")  # the choice is the student's; this measures it
 def uncertain_length_choice(fn) -> None:
-    """Check ``fn() -> name``: a registered contestant that balances with the pole length 30 % off either way."""
-    from ...compare import ENTRIES, Plant, balance_trial, build_contestants, run
+    """Check ``fn() -> dict``: a contestant for a pole whose length is off by up to 30 %, and its defence.
+
+    The defence is structured (issue 28: the reason is graded, not only the
+    name): ``choice``, the ``property`` that decides the question (a key of
+    :data:`LENGTH_PROPERTIES`), its ``value`` for the choice, an
+    ``alternative`` contestant and its ``alternative_value``. The checker
+    measures both values itself, so the claim is tested, not trusted.
+    """
+    from ...compare import ENTRIES, build_contestants
 
     ex = "12.4"
-    hint = ("read the pole-length panel of the chapter's robustness figure: which rows stay at 100 % from x0.71 "
-            "to x1.41 without being redesigned? A row that ignores the actuator limit (the plain LQR) is not a "
-            "robot you can build, and a row that already fails some nominal starts will not do better on a "
-            "robot it never saw.")
-    name = call_student(fn, exercise=ex)
+    hint = ("the team's risk is a pole of the wrong length, so the defence rests on what a row does when the length "
+            "is off: build it with compare.build_contestants(names=[name]), run compare.run on the first 100 starts "
+            "of compare.balance_trial(100) with Plant().replace(length=...) at x0.7 and x1.3, and take the smaller "
+            "success rate. Then do the same for a row the change hurts, so the comparison says what the choice buys. "
+            "A row that ignores the actuator limit (the plain LQR) is not a robot you can build.")
+    keys = ("choice", "property", "value", "alternative", "alternative_value")
+    got = call_student(fn, exercise=ex)
+    if not isinstance(got, dict) or set(got) != set(keys):
+        raise CheckFailed(f"Exercise {ex}: return a dict with the keys {list(keys)}, got {got!r}. Hint: {hint}")
     known = [e.name for e in ENTRIES]
-    if not isinstance(name, str) or name not in known:
-        raise CheckFailed(f"Exercise {ex}: return the name of one contestant of the registry, one of {known}; "
-                          f"got {name!r}. Hint: {hint}")
-    built, missing = build_contestants(names=[name])
-    if missing:
-        raise CheckFailed(f"Exercise {ex}: {name} cannot play here ({missing[0].reason}); choose a row that "
-                          f"the leader table shows. Hint: {hint}")
-    contestant = built[0]
-    if contestant.ideal_actuator:
-        raise CheckFailed(f"Exercise {ex}: {name} ignores the actuator's ±10 N limit (it is the table's reference "
-                          f"row, not a controller for this robot). Hint: {hint}")
-    trial = balance_trial(LENGTH_EPISODES)
-    rates = {}
-    for f in LENGTH_FACTORS:
-        plant = Plant().replace(length=Plant().params.length * f)
-        rates[f] = float(run(contestant, trial, plant).success.mean())
-        if rates[f] < LENGTH_SUCCESS:  # one end is enough to fail
-            raise CheckFailed(f"Exercise {ex}: {name}, designed or trained for the nominal pole, balances "
-                              f"{100 * rates[f]:.0f} % of the first {LENGTH_EPISODES} starts with the length x{f:g} "
-                              f"(wanted at least {100 * LENGTH_SUCCESS:.0f} % at both ends, x"
-                              + " and x".join(f"{v:g}" for v in LENGTH_FACTORS) + f"). Hint: {hint}")
-    return passed(ex, f"{name} balances " + " and ".join(f"{100 * rates[f]:.0f} % at x{f:g}" for f in LENGTH_FACTORS)
-                  + " of the starts without knowing the length; now defend it in words.")
+    for key in ("choice", "alternative"):
+        if not isinstance(got[key], str) or got[key] not in known:
+            raise CheckFailed(f"Exercise {ex}: {key!r} must name one contestant of the registry, one of {known}; "
+                              f"got {got[key]!r}. Hint: {hint}")
+    if got["alternative"] == got["choice"]:
+        raise CheckFailed(f"Exercise {ex}: the alternative must be another row than the choice. Hint: {hint}")
+    if got["property"] not in LENGTH_PROPERTIES:
+        raise CheckFailed(f"Exercise {ex}: 'property' must be one of {list(LENGTH_PROPERTIES)}, got "
+                          f"{got['property']!r}. Hint: {hint}")
+    values = {}
+    for key in ("value", "alternative_value"):
+        try:
+            values[key] = float(got[key])
+        except (TypeError, ValueError):
+            raise CheckFailed(f"Exercise {ex}: {key!r} should be a number (a success rate between 0 and 1), got "
+                              f"{got[key]!r}. Hint: {hint}") from None
+    built = {}
+    for key in ("choice", "alternative"):
+        rows, missing = build_contestants(names=[got[key]])
+        if missing:
+            raise CheckFailed(f"Exercise {ex}: {got[key]} cannot play here ({missing[0].reason}); choose a row that "
+                              f"the leader table shows. Hint: {hint}")
+        if rows[0].ideal_actuator:
+            raise CheckFailed(f"Exercise {ex}: {got[key]} ignores the actuator's ±10 N limit (it is the table's "
+                              f"reference row, not a controller for this robot). Hint: {hint}")
+        built[key] = rows[0]
+    if got["property"] != "worst_length_success":
+        raise CheckFailed(f"Exercise {ex}: {LENGTH_PROPERTIES[got['property']]} does not decide this question: "
+                          "every row you could build was designed or trained for the nominal pole, and the "
+                          "question is what it does on a pole it never saw. Hint: " + hint)
+    worst = {key: worst_length_success(c) for key, c in built.items()}
+    choice, alternative = got["choice"], got["alternative"]
+    if worst["choice"] < LENGTH_SUCCESS:
+        raise CheckFailed(f"Exercise {ex}: {choice}, designed or trained for the nominal pole, balances only "
+                          f"{100 * worst['choice']:.0f} % of the first {LENGTH_EPISODES} starts at one end of the "
+                          f"range (wanted at least {100 * LENGTH_SUCCESS:.0f} % at both ends, x"
+                          + " and x".join(f"{v:g}" for v in LENGTH_FACTORS) + f"). Hint: {hint}")
+    for key, value_key, name in (("choice", "value", choice), ("alternative", "alternative_value", alternative)):
+        if abs(values[value_key] - worst[key]) > LENGTH_RATE_TOLERANCE:
+            raise CheckFailed(f"Exercise {ex}: the number you give for {name} is not what the arena measures (it "
+                              f"must be within {LENGTH_RATE_TOLERANCE:g} of the measured rate, about one start in "
+                              f"100): measure it rather than read it off a figure. Hint: {hint}")
+    if worst["alternative"] >= worst["choice"]:
+        raise CheckFailed(f"Exercise {ex}: by your own numbers {alternative} is as robust as {choice}, so the "
+                          "comparison does not show what the choice buys. Compare with a row that the length "
+                          f"change hurts. Hint: {hint}")
+    return passed(ex, f"{choice}: {100 * worst['choice']:.0f} % at the worse end of the range, against "
+                      f"{100 * worst['alternative']:.0f} % for {alternative}. Your defence rests on the measurement "
+                      "that decides it; on the real robot, measure the length and redesign if you can.")
