@@ -261,6 +261,10 @@ CHEATS = {
                                                 fromlist=["heavy_pole_truth"]).heavy_pole_truth(),
     "paired_success_ci": _paired_cheat,
     "uncertain_length_choice": _length_cheat,
+    "optimal_baseline": lambda w, r_left, r_right: __import__(
+        "cartpole_course.checks.rl", fromlist=["bandit_moments"]).bandit_moments(w, r_left, r_right)["b_star"],
+    "baseline_helps": lambda: [r[0] < 1 for r in __import__(
+        "cartpole_course.checks.rl", fromlist=["baseline_variance_ratios"]).baseline_variance_ratios()],
 
 
     "rollout_advantages": _advantages_cheat,

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from checker_contract import checker_contract, stub  # noqa: F401
+from checker_contract import checker_contract, one_message_for_every_wrong_answer, stub  # noqa: F401
 import torch
 
 from cartpole_course import checks
@@ -152,6 +152,67 @@ def grad_overflows(logits, action):
         return np.eye(logits.size)[action] - e / e.sum()
 
 
+
+# ------------------------------------------------- 8.7: the optimal baseline of the bandit
+def _sigma(w):
+    return 1 / (1 + np.exp(-w))
+
+
+def baseline_ok(w, r_left, r_right):
+    return (1 - _sigma(w)) * r_right + _sigma(w) * r_left
+
+
+def baseline_v_pi(w, r_left, r_right):  # the mean reward, the weights of the two arms swapped
+    return _sigma(w) * r_right + (1 - _sigma(w)) * r_left
+
+
+def baseline_no_normaliser(w, r_left, r_right):  # g(right) = 1, g(left) = 0: log(1 + e^w) forgotten
+    return r_right
+
+
+def baseline_midpoint(w, r_left, r_right):
+    return (r_left + r_right) / 2
+
+
+def baseline_numerator_only(w, r_left, r_right):  # E[G g^2], not divided by E[g^2]
+    p = _sigma(w)
+    return p * (1 - p) * baseline_ok(w, r_left, r_right)
+
+
+def baseline_over_mean_score(w, r_left, r_right):  # E[G g^2] / E[g], and E[g] = 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.float64(baseline_numerator_only(w, r_left, r_right)) / np.float64(0.0)
+
+
+# ------------------------------------------------- 8.8: does the baseline lower the variance?
+#: the truth of Exercise 8.8, from the rule Var(b) < Var(0) iff 0 < b < 2 b* (b > 0 here); the margin test
+#: below checks it against the checker's own measurement
+PREDICTION = [True, True, False, True]
+
+
+def predict_ok():
+    return list(PREDICTION)
+
+
+def predict_all_true():
+    return [True, True, True, True]
+
+
+def predict_strings():
+    return ["yes", "yes", "no", "yes"]
+
+
+def predict_three():
+    return [True, True, False]
+
+
+def _flipped(*which):
+    def answer():
+        return [(not v) if i in which else v for i, v in enumerate(PREDICTION)]
+    answer.__name__ = f"flipped_{'_'.join(str(i + 1) for i in which)}"
+    return answer
+
+
 CASES = [
     ("reward_to_go", "8.1", reward_to_go_ok,
      [(reward_to_go_forward, "from the start"), (reward_to_go_undiscounted, "did not discount"),
@@ -170,6 +231,13 @@ CASES = [
     ("grad_log_softmax", "8.6", grad_ok,
      [(grad_sign, "wrong sign"), (grad_of_pi, "gradient of pi_a"), (grad_onehot_minus_logits, "subtracted the logits"),
       (grad_overflows, "overflowed")]),
+    ("optimal_baseline", "8.7", baseline_ok,
+     [(baseline_v_pi, "mean reward v_pi"), (baseline_no_normaliser, "normalisation term"),
+      (baseline_midpoint, "only at w = 0"), (baseline_numerator_only, "divide it by E[g^2]"),
+      (baseline_over_mean_score, "not by E[g]")]),
+    ("baseline_helps", "8.8", predict_ok,
+     [(predict_all_true, "do not match"), (_flipped(2), "do not match"), (predict_strings, "booleans"),
+      (predict_three, "booleans")]),
 ]
 
 
@@ -201,3 +269,61 @@ def test_verdict_cases_are_far_from_the_edge():
         for seed in range(5):
             ci = bootstrap_diff_ci(a, b, n_boot=2000, seed=seed)
             assert min(abs(ci.low), abs(ci.high)) > 0.05 * (ci.high - ci.low)
+
+
+def test_the_bandit_moments_are_the_definitions():
+    """Exercise 8.7's expected value: E[G g^2] / E[g^2], and the variance is the quadratic of the chapter's step 4."""
+    rng = np.random.default_rng(0)
+    for w, r_left, r_right in zip(rng.normal(0, 2, 6), rng.uniform(-5, 5, 6), rng.uniform(-5, 5, 6)):
+        m = rl_checks.bandit_moments(w, r_left, r_right)
+        np.testing.assert_allclose(m["b_star"], baseline_ok(w, r_left, r_right), rtol=1e-12)
+        np.testing.assert_allclose(m["v"], baseline_v_pi(w, r_left, r_right), rtol=1e-12)
+        p = _sigma(w)
+        assert abs(m["variance"](m["b_star"])) < 1e-12  # fixed rewards: every action gives the exact gradient
+        for b in (0.0, 1.3, -2.0):  # Var(b) = Var(0) + E[g^2] b (b - 2 b*)
+            np.testing.assert_allclose(m["variance"](b), m["variance"](0.0) + p * (1 - p) * b * (b - 2 * m["b_star"]),
+                                       rtol=1e-9, atol=1e-12)
+
+
+def test_the_baseline_returns_one_number():
+    with pytest.raises(CheckFailed, match="one number"):
+        checks.optimal_baseline(lambda w, r_left, r_right: (r_left, r_right))
+
+
+def test_the_prediction_has_a_wide_margin():
+    """Exercise 8.8's truth is far from the edge: each variance ratio is below 0.8 or above 1.25."""
+    ratios = rl_checks.baseline_variance_ratios()
+    assert [all(r < 1.0 for r in rs) for rs in ratios] == PREDICTION
+    for rs in ratios:
+        assert all(r < 0.8 for r in rs) or all(r > 1.25 for r in rs), ratios
+    # the cart-pole's answer holds for other seeds and fewer episodes too, not just the checker's
+    for seeds in ((1, 2), (30, 31), (500, 501)):
+        b = rl_checks.cartpole_score_sums(4000, rl_checks.CARTPOLE_GAMMA, seeds[0])["mean_G"]
+        run = rl_checks.cartpole_score_sums(4000, rl_checks.CARTPOLE_GAMMA, seeds[1])
+        X, Y = run["X"], run["Y"]
+        ratio = (X - b * Y).var(axis=0, ddof=1) / X.var(axis=0, ddof=1)
+        assert np.all(ratio < 0.85), (seeds, ratio)
+
+
+def test_a_wrong_baseline_prediction_does_not_give_the_truth_away():
+    """One setup wrong or all four, the same message: no setup, no count, no True/False (issue 28)."""
+    message = one_message_for_every_wrong_answer(
+        checks.baseline_helps, "8.8",
+        [_flipped(0), _flipped(2), _flipped(1, 3), _flipped(0, 1, 2, 3), predict_all_true],
+        hidden=["True", "False", "w = ", "r_left", "r_right", "40.8", "ratio"],
+        hidden_patterns=[r"\bsetups? [1-4]\b", r"\b[0-4] of (the )?4\b", r"\b[0-4] (right|wrong)\b",
+                         r"\(\d+, \d+\)"])
+    assert "between 0 and 2 b*" in message and "step 4" in message
+
+
+def test_the_prediction_is_judged_on_its_first_answer(capsys):
+    """After a recorded wrong first answer, the right one still fails, and says so."""
+    from cartpole_course.checks import _first
+
+    try:
+        _first.use_recorded({"8.8": predict_all_true()})
+        with pytest.raises(CheckFailed, match="do not match"):
+            checks.baseline_helps(predict_ok)
+        assert "8.8 was already answered" in capsys.readouterr().out
+    finally:
+        _first.forget()

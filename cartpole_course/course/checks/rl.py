@@ -6,7 +6,8 @@ the package (:func:`cartpole_course.rl.reward_to_go`,
 :func:`cartpole_course.rl.update_policy`, :mod:`cartpole_course.rl.stats`) on
 fixed, seeded inputs, and either prints ``✓ Exercise 8.N passed.`` or raises
 :class:`CheckFailed` with what was expected, what came back and a hint. Each
-takes well under a second.
+takes well under a second, but for Exercise 8.8's, which plays 20 000 random
+episodes of the cart-pole (about a second).
 """
 
 from __future__ import annotations
@@ -15,9 +16,10 @@ import numpy as np
 
 from ._core import CheckFailed, call_student, compare_arrays, passed
 from ._block import answers
+from ._first import judge_first
 
 __all__ = ["reward_to_go", "baseline_stats", "reinforce_loss", "bootstrap_diff_ci", "change_helped",
-           "grad_log_softmax"]
+           "grad_log_softmax", "optimal_baseline", "baseline_helps"]
 
 
 def _then(remark: str, hint: str) -> str:
@@ -366,3 +368,184 @@ def grad_log_softmax(fn) -> None:
                        what=f"the gradient of log pi_{action} for logits {np.array2string(logits, precision=3)}",
                        hint=this_hint, rtol=1e-6, atol=1e-9)
     return passed(ex, f"Your gradient matches PyTorch's autograd on {len(cases)} cases, large logits among them.")
+
+
+# --------------------------------------------------------------------- 8.7
+def _sigmoid(w: float) -> float:
+    return float(0.5 * (1.0 + np.tanh(0.5 * w)))  # = 1 / (1 + exp(-w)), without overflow
+
+
+def bandit_moments(w: float, r_left: float, r_right: float) -> dict:
+    r"""The two-armed bandit of Exercises 8.7 and 8.8, from the definitions: sums over the two actions.
+
+    The policy has the logits :math:`z = (0, w)` (left, right), so :math:`\pi_w(\text{right}) =
+    \sigma(w)` and :math:`g(a) = \partial \log \pi_w(a) / \partial w = \mathbb 1\{a = \text{right}\}
+    - \sigma(w)`; an episode is one step, :math:`G = r_a`.
+
+    Returns
+    -------
+    dict
+        ``pi`` (2,), ``g`` (2,), ``G`` (2,), ``b_star`` :math:`= \mathbb E[G g^2] / \mathbb E[g^2]`,
+        ``v`` :math:`= \mathbb E[G]` and ``variance(b)``, the exact variance of :math:`(G - b)\, g`.
+    """
+    p = _sigmoid(w)
+    pi, g, G = np.array([1.0 - p, p]), np.array([-p, 1.0 - p]), np.array([r_left, r_right], dtype=float)
+
+    def variance(b):
+        est = (G - b) * g
+        return float(pi @ est**2 - (pi @ est) ** 2)
+
+    return {"pi": pi, "g": g, "G": G, "b_star": float(pi @ (G * g**2) / (pi @ g**2)), "v": float(pi @ G),
+            "variance": variance}
+
+
+@answers("cartpole_course.checks.rl.bandit_moments")  # a derivation; the checker's own sums are the answer
+def optimal_baseline(fn) -> None:
+    """Check ``fn(w, r_left, r_right) -> b*``, the variance-minimising constant baseline of the bandit.
+
+    The expected value is :func:`bandit_moments`' ``E[G g^2] / E[g^2]``, computed from the two actions at
+    check time, at seeded random parameters.
+    """
+    ex = "8.7"
+    hint = ("with the logits z = (0, w), log pi(a) = z_a - log(1 + e^w), so g(right) = 1 - sigma(w) and "
+            "g(left) = -sigma(w) (Exercise 8.6's one-hot minus probabilities). Then E[g^2] = sum over a of "
+            "pi(a) g(a)^2 and E[G g^2] = sum over a of pi(a) g(a)^2 r_a; their common factor "
+            "sigma(w) (1 - sigma(w)) cancels in the ratio. The result is a weighted mean of r_left and r_right.")
+    rng = np.random.default_rng(87)
+    cases = [(1.5, 0.0, 1.0), (-2.0, 3.0, -1.0), (0.7, 10.0, 11.0)]
+    cases += [(float(w), float(a), float(b)) for w, a, b in
+              zip(rng.normal(0.0, 2.0, 5), rng.uniform(-5.0, 5.0, 5), rng.uniform(-5.0, 5.0, 5))]
+    cases.append((0.0, 2.0, 4.0))
+    for w, r_left, r_right in cases:
+        got = _number(call_student(fn, w, r_left, r_right, exercise=ex), ex, "b*", hint)
+        m = bandit_moments(w, r_left, r_right)
+        expected, p = m["b_star"], _sigmoid(w)
+        this_hint = hint
+        if not np.isfinite(got):
+            this_hint = _then("your b* is not a finite number. E[g] = 0 (the expected grad-log-prob lemma): "
+                              "the optimal baseline divides by E[g^2], not by E[g].", hint)
+        elif not np.isclose(got, expected, rtol=1e-7, atol=1e-9):
+            for wrong, remark in (
+                    (m["v"], "that is the mean reward v_pi = E[G], or b* with the two arms' weights swapped: "
+                     "b* weights each reward by pi(a) g(a)^2, and g(a)^2 is largest for the action the policy "
+                     "rarely takes."),
+                    (r_right, "you left out the softmax's normalisation term: log pi(a) = z_a - log(1 + e^w) "
+                     "depends on w through the log-sum too, so g(left) = -sigma(w), not 0, and g(right) = "
+                     "1 - sigma(w), not 1."),
+                    ((r_left + r_right) / 2, "the plain average of the two rewards is b* only at w = 0, where the "
+                     "policy is uniform."),
+                    (p * (1 - p) * expected, "you returned E[G g^2]; divide it by E[g^2] = sigma(w) (1 - sigma(w)).")):
+                if np.isclose(got, wrong, rtol=1e-7, atol=1e-9):
+                    this_hint = _then(remark, hint)
+                    break
+        compare_arrays(got, expected, exercise=ex,
+                       what=f"b* for w = {w:.3f}, r_left = {r_left:.3f}, r_right = {r_right:.3f}",
+                       hint=this_hint, rtol=1e-7, atol=1e-9)
+    return passed(ex, f"Your b* matches E[G g^2] / E[g^2], computed from the two actions, at {len(cases)} "
+                      "parameters.")
+
+
+# --------------------------------------------------------------------- 8.8
+#: Exercise 8.8's bandit setups (w, r_left, r_right), each with the baseline b = v_pi(w), the mean reward.
+PREDICTION_BANDITS = ((1.0, 10.0, 11.0), (2.0, 0.0, 1.0), (2.0, 1.0, 0.0))
+#: Exercise 8.8's cart-pole setup: the discount, and the random episodes of the baseline and of the variance.
+CARTPOLE_GAMMA = 0.99
+CARTPOLE_EPISODES = 10_000
+CARTPOLE_SEEDS = (881, 882)
+
+
+def cartpole_score_sums(n: int, gamma: float, seed: int, max_steps: int = 500) -> dict:
+    r"""``n`` episodes of the random policy, read as the chapter's linear-softmax policy at :math:`w = 0`.
+
+    At :math:`w = 0`, :math:`\pi_w(1 \mid s) = \sigma(w^\top \psi(s)) = 1/2` and
+    :math:`g_t = \nabla_w \log \pi_w(a_t \mid s_t) = (a_t - 1/2)\, \psi(s_t)`, :math:`\psi(s) = (\theta,
+    \dot\theta)`. Episode ``i`` starts where ``CartPoleVecEnv(n).reset(seed=seed)`` puts environment ``i``
+    and pushes right when ``default_rng(seed).random(n)[i] < 1/2``, drawn every step.
+
+    Returns
+    -------
+    dict
+        ``X`` (n, 2): :math:`\sum_t G_t g_t`, the package's update without the factor :math:`\gamma^t`;
+        ``Y`` (n, 2): :math:`\sum_t g_t`, so that a constant baseline b gives ``X - b * Y``;
+        ``mean_G``: the mean of the :math:`G_t` over every step of every episode.
+    """
+    from ...rl import CartPoleVecEnv
+
+    env = CartPoleVecEnv(n, autoreset_mode="disabled", max_episode_steps=max_steps)
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    alive = np.ones(n, dtype=bool)
+    Y, decayed, X = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
+    count, G_sum, steps = np.zeros(n), 0.0, 0
+    for _ in range(max_steps):  # by causality: sum_t G_t g_t = sum_k r_k sum_{t <= k} gamma^(k - t) g_t
+        a = (rng.random(n) < 0.5).astype(np.int64)
+        g = np.where(alive[:, None], (a - 0.5)[:, None] * env.state[:, 2:4], 0.0)
+        Y += g
+        decayed = gamma * decayed + g
+        count = gamma * count + alive
+        _, r, terminated, truncated, _ = env.step(a)
+        r = np.where(alive, r, 0.0)
+        X += r[:, None] * decayed
+        G_sum += float(r @ count)  # sum_t G_t = sum_k r_k sum_{t <= k} gamma^(k - t)
+        steps += int(alive.sum())
+        alive &= ~(terminated | truncated)
+        if not alive.any():
+            break
+    return {"X": X, "Y": Y, "mean_G": G_sum / steps}
+
+
+def baseline_variance_ratios() -> list:
+    """Exercise 8.8's measurement: for each setup, the variance with its baseline over the variance without.
+
+    The cart-pole's entry is the pair of ratios of its two components; its baseline is the mean G_t of
+    one batch of episodes, its variances those of another. The bandits' are exact.
+    """
+    base = cartpole_score_sums(CARTPOLE_EPISODES, CARTPOLE_GAMMA, CARTPOLE_SEEDS[0])["mean_G"]
+    run = cartpole_score_sums(CARTPOLE_EPISODES, CARTPOLE_GAMMA, CARTPOLE_SEEDS[1])
+    X, Y = run["X"], run["Y"]
+    ratios = [tuple(float(v) for v in (X - base * Y).var(axis=0, ddof=1) / X.var(axis=0, ddof=1))]
+    for w, r_left, r_right in PREDICTION_BANDITS:
+        m = bandit_moments(w, r_left, r_right)
+        ratios.append((m["variance"](m["v"]) / m["variance"](0.0),))
+    return ratios
+
+
+# the truth, measured at check time, and the exact moments it uses
+@answers("cartpole_course.checks.rl.baseline_variance_ratios", "cartpole_course.checks.rl.bandit_moments")
+def baseline_helps(fn) -> None:
+    """Check ``fn() -> 4 booleans``: does each setup's baseline lower the variance of the estimate?
+
+    All four must be right. Every wrong answer gets the same message: it names no setup, no expected
+    outcome and no count, so that flipping one answer and resubmitting locates nothing. The message says
+    how to reason (the variance is a quadratic in b, smallest at b*).
+    """
+    ex = "8.8"
+    n = 1 + len(PREDICTION_BANDITS)
+    got = call_student(fn, exercise=ex)
+    if not isinstance(got, (list, tuple, np.ndarray)) or len(got) != n or \
+            not all(isinstance(v, (bool, np.bool_)) for v in got):
+        raise CheckFailed(f"Exercise {ex}: return a list of {n} booleans (True or False), one per setup in the "
+                          f"order given, got {got!r}. Hint: True means that the baseline lowers the "
+                          "variance of the estimate.")
+    pred = [bool(v) for v in judge_first(ex, [bool(v) for v in got])]  # a prediction counts on its first answer
+    ratios = baseline_variance_ratios()
+    truth = [all(r < 1.0 for r in rs) for rs in ratios]
+    if pred != truth:
+        raise CheckFailed(
+            f"Exercise {ex}: your predictions do not match what the checker measures. The check does not say "
+            "which setups are off, nor how many: reason again rather than flipping answers. Hint: a constant "
+            "baseline leaves the mean of the estimate alone, and its variance is a quadratic in b, "
+            "Var(b) = Var(0) - 2 b E[G g^2] + b^2 E[g^2] = Var(0) + E[g^2] b (b - 2 b*), smallest at "
+            "b* = E[G g^2] / E[g^2] (the chapter's step 4; Exercise 8.7 computes b* for the bandit). So a "
+            "baseline lowers the variance exactly when it lies between 0 and 2 b*, that is, when it is closer "
+            "to b* than 0 is. For the bandit, b* weights each reward by g^2, which is largest for the action "
+            "the policy rarely takes, while v_pi weights each reward by how often it comes: the two lean "
+            "towards opposite arms. When every return is large compared with the differences between "
+            "returns, b* is close to them and so is any mean of them. On the cart-pole the same algebra holds "
+            "for each component, with the episode's sum of the g_t in place of g and the sum of the G_t g_t "
+            "in place of G g: ask where the mean G_t lies between 0 and 2 b* when every reward is +1 and "
+            "the g_t are largest in the last steps, where the G_t are smallest.")
+    described = ["cart-pole: " + " and ".join(f"{r:.2f}" for r in ratios[0])]
+    described += [f"bandit w = {w:g}, rewards ({a:g}, {b:g}): {rs[0]:.3g}" for (w, a, b), rs in
+                  zip(PREDICTION_BANDITS, ratios[1:])]
+    return passed(ex, "Variance with the baseline over the variance without it: " + "; ".join(described) + ".")
