@@ -1,8 +1,9 @@
 """The checkers of chapter 10 pass a correct answer, fail a wrong one helpfully, and spot a stub."""
 
 import numpy as np
-from checker_contract import checker_contract
+from checker_contract import checker_contract, one_message_for_every_wrong_answer
 
+from cartpole_course import checks
 from cartpole_course.checks import actor_critic as ac_checks
 
 
@@ -133,4 +134,56 @@ CASES = [
       (features_cos_only, "cos(theta) alone"), (features_no_velocity, "two cart velocities")]),
 ]
 
+
+# 10.5: which networks' update each switch changes (the structure of epoch_update, traced by hand)
+SWITCH_TRUTH = {"cos_sin": "both", "huber": "value only", "standardize": "both", "clip_gradients": "both",
+                "regularize": "both", "adam": "both", "advantage": "policy only"}
+
+
+def switches_ok():
+    return dict(SWITCH_TRUTH)
+
+
+def switches_huber_both():  # the in-text question's own trap: the Huber loss reaches the policy
+    return {**SWITCH_TRUTH, "huber": "both"}
+
+
+def switches_advantage_both():
+    return {**SWITCH_TRUTH, "advantage": "both"}
+
+
+def switches_all_both():
+    return {k: "both" for k in SWITCH_TRUTH}
+
+
+def switches_missing():
+    return {k: v for k, v in SWITCH_TRUTH.items() if k != "advantage"}
+
+
+def switches_label():
+    return {**SWITCH_TRUTH, "huber": "critic"}
+
+
+CASES.append(("switch_prediction", "10.5", switches_ok,
+              [(switches_huber_both, "does not match what one epoch"), (switches_missing, "exactly the keys"),
+               (switches_label, "one of ['both'")]))
+
+
 globals().update(checker_contract(ac_checks, CASES))
+
+
+def test_switch_effects_are_measured_as_traced():
+    """The checker's measurement agrees with the update traced by hand (epoch_update's structure)."""
+    assert ac_checks.switch_effects() == SWITCH_TRUTH
+
+
+def test_a_wrong_switch_prediction_does_not_give_the_truth_away():
+    """One switch wrong, two, or all: the same message, naming no switch, no effect and no count (issue 28)."""
+    def two_wrong():
+        return {**SWITCH_TRUTH, "huber": "both", "advantage": "neither"}
+
+    one_message_for_every_wrong_answer(
+        checks.switch_prediction, "10.5", [switches_huber_both, two_wrong, switches_advantage_both, switches_all_both],
+        hidden=["policy only", "value only", "neither", "cos_sin", "huber", "standardize", "clip_gradients",
+                "regularize", "adam", "'td'", "reward_to_go"],
+        hidden_patterns=[r"\b[0-7] (of|out of) 7\b", r"\b[0-7] (right|wrong|switches? (is|are) off)\b"])

@@ -157,6 +157,47 @@ CASES = [
 ]
 
 
+
+# 11.5: Algorithm 2 paying a reversal only after a run of 0.5 m (the test's own Algorithm 2: the package's is blocked)
+def sweep_ok(state, action, next_state, memory, *, osc=oscillation_ok, move="always", first="state"):
+    start = (state[..., 0] if first == "state" else np.zeros(state.shape[:-1])) if memory is None else memory
+    x = next_state[..., 0]
+    reversal = state[..., 1] * next_state[..., 1] < 0
+    paid = reversal & (np.abs(x - start) >= 0.5)
+    reward = osc(state, action, next_state) - np.where(reversal & ~paid, 0.9, 0.0)
+    return reward, np.where(paid if move == "paid" else reversal, x, start)
+
+
+def sweep_every_reversal(state, action, next_state, memory):
+    return oscillation_ok(state, action, next_state), memory
+
+
+def sweep_never_paid(state, action, next_state, memory):  # the run's start forgotten: measured over one step
+    return sweep_ok(state, action, next_state, state[..., 0])
+
+
+def sweep_moved_when_paid(state, action, next_state, memory):
+    return sweep_ok(state, action, next_state, memory, move="paid")
+
+
+def sweep_from_zero(state, action, next_state, memory):
+    return sweep_ok(state, action, next_state, memory, first="zero")
+
+
+def sweep_previous_speed(state, action, next_state, memory):
+    return sweep_ok(state, action, next_state, memory, osc=lambda s, a, s2: oscillation_ok(s, a, s2, speed="prev"))
+
+
+def sweep_reward_only(state, action, next_state, memory):
+    return sweep_ok(state, action, next_state, memory)[0]
+
+
+CASES.append(("sweep_reward", "11.5", sweep_ok,
+              [(sweep_every_reversal, "Algorithm 2 unchanged"), (sweep_never_paid, "remembered from one step"),
+               (sweep_moved_when_paid, "paid or not"), (sweep_from_zero, "where the episode starts"),
+               (sweep_previous_speed, "not reversals"), (sweep_reward_only, "a pair (reward, memory)")]))
+
+
 globals().update(checker_contract(reward_checks, CASES))
 
 
@@ -194,3 +235,27 @@ def test_search_is_deterministic_and_depends_on_the_reward():
                                            elite=4, episodes=2, steps=50)
     assert np.array_equal(a, b)
     assert not np.array_equal(a, c)
+
+
+def test_sweep_motions_tell_the_designs_apart():
+    """11.5's motions pay some reversals and not others, and every mistake of its hints differs from the answer."""
+    states = reward_checks._sweep_paths()
+    expected = reward_checks._drive(reward_checks.sweep_reference, states)
+    reversal = states[:-1, :, 1] * states[1:, :, 1] < 0
+    algorithm_2 = reward_checks._sweep_mistakes(states)[0][0]
+    paid = np.isclose(expected, algorithm_2) & reversal
+    assert paid.any() and (reversal & ~paid).any()
+    assert not paid[:, 1].any() and not paid[:, 2].any()  # the jitter and the creep are never paid
+    for wrong, _ in reward_checks._sweep_mistakes(states):
+        assert not np.allclose(wrong, expected)
+
+
+def test_no_sweep_run_ends_near_the_threshold():
+    """No run of 11.5's motions ends within 1 mm of 0.5 m, so that >= and > agree and rounding cannot decide."""
+    states = reward_checks._sweep_paths()
+    start = states[0, :, 0]
+    for t in range(states.shape[0] - 1):
+        reversal = states[t, :, 1] * states[t + 1, :, 1] < 0
+        x = states[t + 1, :, 0]
+        assert np.all(np.abs(np.abs(x - start)[reversal] - reward_checks.SWEEP_RUN) > 1e-3)
+        start = np.where(reversal, x, start)

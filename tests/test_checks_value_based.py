@@ -212,8 +212,61 @@ if (RESULTS / "sarsa_report004" / "summary.json").exists():
         assert "case" in message and "last 50 episodes" in message
 
 
+if (RESULTS / "sarsa_cap" / "summary.json").exists():
+    def cap_ok():  # from the stored arrays, as the chapter's section on the cap reads them (cap_truth is blocked)
+        from cartpole_course.studies import load_results
+
+        stored = load_results("sarsa_cap")
+        a, labels = stored.arrays("cap"), list(stored.metrics)
+        boot, term = labels.index("cap 200, bootstrapped"), labels.index("cap 200, as terminal")
+        first = np.argmax(a["reached"], axis=2)
+        tests = a["test_returns"].mean(axis=(1, 2))
+        return {"every_capped_run_reaches_goal": bool(a["reached"][boot].any(axis=1).all()),
+                "terminal_first_goal_later": bool(np.median(first[term]) > np.median(first[boot])),
+                "terminal_ends_far_worse": bool(tests[term] < 1.1 * tests[boot])}
+
+    def cap_one_flipped():
+        d = cap_ok()
+        d["terminal_ends_far_worse"] = not d["terminal_ends_far_worse"]
+        return d
+
+    def cap_two_flipped():
+        d = cap_one_flipped()
+        d["every_capped_run_reaches_goal"] = not d["every_capped_run_reaches_goal"]
+        return d
+
+    def cap_all_flipped():
+        return {k: not v for k, v in cap_ok().items()}
+
+    def cap_labels():
+        return {k: "yes" for k in cap_ok()}
+
+    CASES.append(("predict_cap", "9.6", cap_ok, [(cap_one_flipped, "does not match the stored study"),
+                                                  (cap_labels, "True or False")]))
+
+    def test_a_wrong_cap_prediction_does_not_give_the_truth_away():
+        """One, two or all three predictions wrong: the same message, naming no question, value or count."""
+        message = one_message_for_every_wrong_answer(
+            checks.predict_cap, "9.6", [cap_one_flipped, cap_two_flipped, cap_all_flipped],
+            hidden=[*vb_checks.CAP_QUESTIONS, "True", "False"],
+            hidden_patterns=[r"\b[0-3] (of|out of) 3\b", r"\b[0-3] (right|wrong)\b"])
+        assert "section on the 200-step cap" in message
+
+    def test_cap_truth_agrees_with_the_stored_metrics():
+        """The checker's truth reads the arrays as the study's own summary does."""
+        from cartpole_course.studies import load_results
+
+        m = load_results("sarsa_cap").metrics
+        boot, term = m["cap 200, bootstrapped"], m["cap 200, as terminal"]
+        truth = vb_checks.cap_truth()
+        assert truth["every_capped_run_reaches_goal"] == (boot["runs_never_at_goal"] == 0)
+        assert truth["terminal_first_goal_later"] == (term["first_goal_episode_median"]
+                                                      > boot["first_goal_episode_median"])
+        assert truth == cap_ok()
+
+
 contract = checker_contract(vb_checks, CASES)
-if len(CASES) < 5:  # some exercises wait for stored results: the export test would fail on them
+if len(CASES) < 6:  # some exercises wait for stored results: the export test would fail on them
     contract.pop("test_all_lists_the_checkers")
 globals().update(contract)
 

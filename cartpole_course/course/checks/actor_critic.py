@@ -17,8 +17,10 @@ import numpy as np
 
 from ._block import answers
 from ._core import CheckFailed, call_student, compare_arrays, passed
+from ._first import judge_first
 
-__all__ = ["rollout_advantages", "standardize_epoch", "read_gradient_plot", "turn_proof_features"]
+__all__ = ["rollout_advantages", "standardize_epoch", "read_gradient_plot", "turn_proof_features",
+           "switch_prediction"]
 
 
 def _then(remark: str, hint: str) -> str:
@@ -290,3 +292,86 @@ def turn_proof_features(fn) -> None:
             raise CheckFailed(f"Exercise {ex}: your features cannot tell {label}.{extra} Hint: {hint}")
     return passed(ex, "Your features are the same after any number of turns, continuous where the pole hangs "
                       "down, and keep what the policy needs.")
+
+
+# -------------------------------------------------------------------- 10.5
+#: The switches of exercise 10.5 (the six fixes, then the advantage), and the four answers each may get.
+SWITCHES = ("cos_sin", "huber", "standardize", "clip_gradients", "regularize", "adam", "advantage")
+EFFECTS = ("both", "policy only", "value only", "neither")
+
+#: The run each switch is flipped from: the stabilised defaults, one short epoch, with the Huber δ and the
+#: gradient clamp made small so that each one acts on this epoch (with δ = 1 and a clamp of 1, a small
+#: epoch may have no error above δ or no gradient element above the clamp).
+_EFFECTS: dict = {}  # switch_effects(), once per process
+
+SWITCH_RUN = dict(epochs=1, rollouts=8, depth=60, seed=0, huber_delta=0.05, max_gradient=1e-3, progress=False)
+
+
+def switch_effects() -> dict:
+    """Which networks' first update each switch of :data:`SWITCHES` changes, measured: switch -> one of EFFECTS.
+
+    Trains one epoch of :data:`SWITCH_RUN` from :meth:`ActorCriticConfig.stabilised`, and again with one
+    switch flipped (a fix turned off; the advantage ``"reward_to_go"`` changed to ``"td"``), and compares
+    each network's weights after the update exactly (the same seed plays the same rollouts with the same
+    initial networks; with ``cos_sin`` off the networks' inputs, and so their shapes, differ). Measured
+    once per process (about 3 s).
+    """
+    if _EFFECTS:
+        return dict(_EFFECTS)
+    import torch
+
+    from ...rl.actor_critic import ActorCriticConfig, train
+
+    def weights(**flip):
+        run = train(ActorCriticConfig.stabilised(**{**SWITCH_RUN, **flip}))
+        return [[p.detach().clone() for p in net.parameters()] for net in (run.policy, run.value)]
+
+    def same(a, b):
+        return len(a) == len(b) and all(x.shape == y.shape and torch.equal(x, y) for x, y in zip(a, b))
+
+    base = weights()
+    out = {}
+    for switch in SWITCHES:
+        policy, value = weights(**({"advantage": "td"} if switch == "advantage" else {switch: False}))
+        changed = (not same(policy, base[0]), not same(value, base[1]))
+        out[switch] = {(True, True): "both", (True, False): "policy only", (False, True): "value only",
+                       (False, False): "neither"}[changed]
+    _EFFECTS.update(out)
+    return dict(out)
+
+
+# a prediction: block what would measure it instead of reasoning it out
+@answers("cartpole_course.checks.actor_critic.switch_effects", "cartpole_course.rl.actor_critic.train",
+         "cartpole_course.rl.actor_critic.epoch_update", "cartpole_course.rl.actor_critic_batched.train_batched")
+def switch_prediction(fn) -> None:
+    """Check ``fn() -> dict``: for each switch of :data:`SWITCHES`, which networks' update it changes.
+
+    All seven must be right. Every wrong prediction gets one message: it names
+    no switch, no expected effect and no count, so that changing one answer
+    and resubmitting locates nothing. The message says how to trace a switch
+    through an epoch's update, and where the chapter writes that update.
+    """
+    ex = "10.5"
+    got = call_student(fn, exercise=ex)
+    if not isinstance(got, dict) or set(got) != set(SWITCHES):
+        raise CheckFailed(f"Exercise {ex}: return a dict with exactly the keys {list(SWITCHES)}, got {got!r}. "
+                          f"Hint: one entry per switch, each one of {list(EFFECTS)}.")
+    for switch in SWITCHES:
+        if got[switch] not in EFFECTS:
+            raise CheckFailed(f"Exercise {ex}: {switch!r}: say one of {list(EFFECTS)}, got {got[switch]!r}. "
+                              "Hint: use the four answers of the exercise, exactly as written.")
+    got = judge_first(ex, {switch: got[switch] for switch in SWITCHES})  # a prediction counts on its first answer
+    truth = switch_effects()
+    if any(got[switch] != truth[switch] for switch in SWITCHES):
+        raise CheckFailed(
+            f"Exercise {ex}: your prediction does not match what one epoch of the package does. The check does "
+            "not say which switch is off, nor how many: trace each switch again rather than changing answers. "
+            "Hint: an epoch computes, in order, the critic's targets, the critic's values U(s) before any "
+            "step, the advantage from those targets and values, the critic's loss and the actor's loss; each "
+            "network then gets its gradient, shaped (clamped, then L2 added) and applied by its own "
+            "optimiser. For each switch, find the first quantity of that chain it changes, and follow which "
+            "of the two losses, gradients or steps that quantity reaches. Remember that the advantage is "
+            "computed with the critic before its update, and that the actor's loss does not contain the "
+            "critic's loss. The chapter's section \"The algorithm, and its six switches\", and epoch_update in "
+            "cartpole_course/rl/actor_critic.py, write the chain out.")
+    return passed(ex, "All seven switches traced right.")

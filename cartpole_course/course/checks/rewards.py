@@ -16,7 +16,7 @@ import numpy as np
 from ._core import CheckFailed, NotAttempted, call_student, compare_arrays, passed
 from ._block import answers
 
-__all__ = ["balance_reward", "oscillation_reward", "slide_step", "right_side_reward"]
+__all__ = ["balance_reward", "oscillation_reward", "slide_step", "right_side_reward", "sweep_reward"]
 
 
 def _then(remark: str, hint: str) -> str:
@@ -380,3 +380,150 @@ def right_side_reward(fn) -> None:
     return passed(ex, f"Three short trainings on your reward (cross-entropy method, linear policies) each "
                       f"balance for at least {min(n for n, _ in runs):.0f} of {steps} steps with the cart "
                       f"at x > 0 at least {100 * min(f for _, f in runs):.0f} % of the time.")
+
+
+# -------------------------------------------------------------------- 11.5
+#: The shortest run (m) whose reversal earns Algorithm 2's bonus in exercise 11.5.
+SWEEP_RUN = 0.5
+
+
+def sweep_reference(state, action, next_state, memory):
+    """Exercise 11.5's reward: Algorithm 2, paying a reversal only at the end of a run of at least 0.5 m.
+
+    ``memory`` is the position at the last reversal, one per environment (None at an episode's first
+    step, when the first run starts at ``state``'s position). Returns ``(reward, memory)``.
+    """
+    from ...system.rewards import oscillation_reward as algorithm_2
+
+    state, next_state = np.asarray(state, dtype=float), np.asarray(next_state, dtype=float)
+    start = state[..., 0] if memory is None else np.asarray(memory, dtype=float)
+    x = next_state[..., 0]
+    reversal = state[..., 1] * next_state[..., 1] < 0.0
+    unpaid = reversal & (np.abs(x - start) < SWEEP_RUN)
+    return algorithm_2(state, action, next_state) - np.where(unpaid, 0.9, 0.0), np.where(reversal, x, start)
+
+
+def _sweep_paths(steps=160, dt=0.02):
+    """States (steps + 1, 6, 4) of six made-up motions: sweeps, jitter, a creep, an offset start, two random.
+
+    Within a segment the speed wanders by up to 10 % about the segment's; the velocity changes sign from
+    one segment to the next, so every segment after the first starts with a reversal. No run ends within
+    1 mm of 0.5 m (no ties; tests/test_checks_rewards.py checks it).
+    """
+    rng = np.random.default_rng(115)
+    plans = [(0.0, [(1.0, 40)] * 8),                    # sweeps of 0.8 m: every reversal paid
+             (0.0, [(0.09, 1)] * (steps + 1)),          # jitter on the spot: none paid
+             (-0.6, [(1.0, 10), (1.0, 5)] * 16),         # creeps right 0.1 m a turn in runs of 0.2 and 0.1 m
+             (0.6, [(1.0, 15)] + [(1.0, 45)] * 8),      # starts at 0.6: the first run is 0.3 m, not 0.9 m
+             None, None]
+    states = np.zeros((steps + 1, len(plans), 4))
+    for j, plan in enumerate(plans):
+        if plan is None:
+            plan = (float(rng.uniform(-1.0, 1.0)),
+                    [(float(rng.uniform(0.3, 1.6)), int(rng.integers(1, 45))) for _ in range(steps)])
+        x, plan = plan
+        v = np.concatenate([np.full(k, speed * (-1.0) ** i) for i, (speed, k) in enumerate(plan)])[:steps + 1]
+        v = v * rng.uniform(0.9, 1.1, size=v.shape)
+        states[:, j, 1] = v
+        states[:, j, 0] = x + np.concatenate([[0.0], np.cumsum(v[1:] * dt)])
+    states[:, :, 2] = rng.normal(scale=0.08, size=states.shape[:2])
+    states[:, :, 3] = rng.normal(scale=0.5, size=states.shape[:2])
+    return states
+
+
+class _Drive:
+    """The student's ``fn(state, action, next_state, memory)`` driven along ``states``, memory fed back, as one call.
+
+    ``__globals__`` is the student's, so that blocking cleans the student's namespace as for ``fn`` itself.
+    """
+
+    def __init__(self, fn, exercise, hint):
+        self.fn, self.exercise, self.hint = fn, exercise, hint
+
+    @property
+    def __globals__(self):
+        return getattr(self.fn, "__globals__", None)
+
+    def __call__(self, states):
+        memory, out = None, []
+        n = states.shape[1]
+        for t in range(states.shape[0] - 1):
+            got = self.fn(states[t].copy(), np.zeros(n, dtype=np.int64), states[t + 1].copy(), memory)
+            if not isinstance(got, tuple) or len(got) != 2:
+                raise CheckFailed(f"Exercise {self.exercise}: return a pair (reward, memory), got {got!r}. "
+                                  f"Hint: {self.hint}")
+            reward, memory = got
+            out.append(_as_array(reward, (n,), exercise=self.exercise, what=f"the rewards of step {t}",
+                                 hint=self.hint))
+        return np.array(out)
+
+
+def _drive(step, states):
+    memory, out = None, []
+    for t in range(states.shape[0] - 1):
+        reward, memory = step(states[t], np.zeros(states.shape[1], dtype=np.int64), states[t + 1], memory)
+        out.append(reward)
+    return np.array(out)
+
+
+def _sweep_mistakes(states):
+    """(rewards along ``states``, remark) of the usual wrong designs."""
+    from ...system.rewards import oscillation_reward as algorithm_2
+
+    def every_reversal(s, a, s2, memory):
+        return algorithm_2(s, a, s2), memory
+
+    def never(s, a, s2, memory):
+        return algorithm_2(s, a, s2) - np.where(s[..., 1] * s2[..., 1] < 0, 0.9, 0.0), memory
+
+    def moved_when_paid(s, a, s2, memory):
+        start = s[..., 0] if memory is None else memory
+        reversal = s[..., 1] * s2[..., 1] < 0
+        paid = reversal & (np.abs(s2[..., 0] - start) >= SWEEP_RUN)
+        return algorithm_2(s, a, s2) - np.where(reversal & ~paid, 0.9, 0.0), np.where(paid, s2[..., 0], start)
+
+    def from_zero(s, a, s2, memory):
+        return sweep_reference(s, a, s2, np.zeros(s.shape[:-1]) if memory is None else memory)
+
+    return [(_drive(every_reversal, states), "you pay every reversal, jitter included: that is Algorithm 2 "
+             "unchanged. The memory must decide whether the run that ends here was long enough."),
+            (_drive(never, states), "no reversal ever earned the bonus, not even at the end of a 0.8 m sweep: "
+             "the start of the run must be remembered from one step to the next (return it as the memory, and "
+             "the checker hands it back)."),
+            (_drive(moved_when_paid, states), "a run ends at every reversal, paid or not: move the run's start "
+             "at each reversal. Moved only when the bonus is paid, a cart that jitters while it creeps 0.5 m "
+             "gets paid for the creep."),
+            (_drive(from_zero, states), "the first run starts where the episode starts (the position in "
+             "`state` at the first step, when the memory is None), not at x = 0.")]
+
+
+@answers("cartpole_course.rewards.oscillation_reward", "cartpole_course.rewards.get_reward",
+         "cartpole_course.checks.rewards.sweep_reference")  # Algorithm 2 is 11.2's answer: reuse your own
+def sweep_reward(fn) -> None:
+    """Check ``fn(state, action, next_state, memory) -> (reward, memory)`` driven along six made-up motions.
+
+    The checker feeds back the memory the function returns (None at the first step) and compares the
+    rewards of every step with :func:`sweep_reference` (to 1e-9).
+    """
+    ex = "11.5"
+    hint = ("a run is the motion between two reversals. Remember, for each environment, where the current run "
+            "started (the position at the last reversal, or the episode's first position while the memory is "
+            f"None); at a reversal, pay the direction term 1 only if |x - start| >= {SWEEP_RUN} (0.1 otherwise) "
+            "and start a new run at x, paid or not. Every other term, and every step that is not a reversal, "
+            "is Algorithm 2's.")
+    states = _sweep_paths()
+    expected = _drive(sweep_reference, states)
+    got = call_student(_Drive(fn, ex, hint), states, exercise=ex)
+    if not np.allclose(got, expected, rtol=1e-9, atol=1e-9):
+        this_hint = _first_mismatch(got, expected, _sweep_mistakes(states), hint)
+        if this_hint == hint:
+            reversal = states[:-1, :, 1] * states[1:, :, 1] < 0
+            if not np.allclose(got[~reversal], expected[~reversal], rtol=1e-9, atol=1e-9):
+                this_hint = _then("your reward is wrong at steps that are not reversals: there it must be "
+                                  "Algorithm 2's (exercise 11.2).", hint)
+        t, j = np.argwhere(~np.isclose(got, expected, rtol=1e-9, atol=1e-9))[0]
+        raise CheckFailed(f"Exercise {ex}: along motion {j + 1} of 6, at step {t}, the reward should be "
+                          f"{expected[t, j]:.4f}, got {got[t, j]:.4f} (velocity {states[t, j, 1]:+.2f} -> "
+                          f"{states[t + 1, j, 1]:+.2f} m/s, x = {states[t + 1, j, 0]:.3f} m). Hint: {this_hint}")
+    paid = int(np.sum(np.isclose(expected - _sweep_mistakes(states)[1][0], 0.9)))
+    return passed(ex, f"Your reward matches on six motions ({expected.size} steps, {paid} paid reversals).")

@@ -18,7 +18,8 @@ from ._core import CheckFailed, call_student, compare_arrays, passed
 from ._first import judge_first
 from .rl import _matches as _same, _then
 
-__all__ = ["tile_indices", "sarsa_update", "epsilon_greedy_action", "read_cost_to_go", "diagnose_report004"]
+__all__ = ["tile_indices", "sarsa_update", "epsilon_greedy_action", "read_cost_to_go", "diagnose_report004",
+           "predict_cap"]
 
 
 # -------------------------------------------------------------------- 9.1
@@ -278,3 +279,69 @@ def diagnose_report004(fn) -> None:
                           "check does not say which answer is off, nor how many: go back to what each setting "
                           f"does to learning rather than swapping answers. Hint: {hint}")
     return passed(ex, "All three curves diagnosed.")
+
+
+# -------------------------------------------------------------------- 9.6
+#: The questions of exercise 9.6, in the order the exercise asks them.
+CAP_QUESTIONS = ("every_capped_run_reaches_goal", "terminal_first_goal_later", "terminal_ends_far_worse")
+
+
+def cap_truth() -> dict:
+    """The answers of exercise 9.6, computed from the stored ``sarsa_cap`` study (MountainCar, one-step SARSA).
+
+    * ``every_capped_run_reaches_goal``: under the 200-step cap, bootstrapped from the last state, every
+      run reaches the goal in at least one training episode;
+    * ``terminal_first_goal_later``: with the cut treated as terminal, the median (over runs) of the
+      first episode that reaches the goal is later than when bootstrapped;
+    * ``terminal_ends_far_worse``: with the cut treated as terminal, the final greedy test return (mean over
+      runs and test episodes) is more than 10 % below the bootstrapped one.
+    """
+    from ..._results import load_results
+
+    stored = load_results("sarsa_cap")
+    labels = list(stored.metrics)
+    arrays = stored.arrays("cap")
+    boot, term = labels.index("cap 200, bootstrapped"), labels.index("cap 200, as terminal")
+    reached = np.asarray(arrays["reached"], dtype=bool)  # (variant, run, episode)
+    first = np.where(reached.any(axis=2), reached.argmax(axis=2), reached.shape[2])  # never: one past the end
+    tests = np.asarray(arrays["test_returns"], dtype=float).mean(axis=(1, 2))  # returns are negative
+    return {"every_capped_run_reaches_goal": bool(reached[boot].any(axis=1).all()),
+            "terminal_first_goal_later": bool(np.median(first[term]) > np.median(first[boot])),
+            "terminal_ends_far_worse": bool(tests[term] < tests[boot] - 0.1 * abs(tests[boot]))}
+
+
+# a prediction: block what would compute it from the stored study instead of predicting it
+@answers("cartpole_course.checks.value_based.cap_truth")
+def predict_cap(fn) -> None:
+    """Check ``fn() -> dict`` of three booleans: what the 200-step cap does to MountainCar's SARSA.
+
+    Every wrong prediction gets one message: it names no question, no expected
+    value and no count, so that flipping an answer and resubmitting locates
+    nothing. The message says what decides each question and where the
+    chapter measures it.
+    """
+    ex = "9.6"
+    got = call_student(fn, exercise=ex)
+    if not isinstance(got, dict) or set(got) != set(CAP_QUESTIONS):
+        raise CheckFailed(f"Exercise {ex}: return a dict with exactly the keys {list(CAP_QUESTIONS)}, got {got!r}. "
+                          "Hint: one True/False per question of the exercise.")
+    for key in CAP_QUESTIONS:
+        if not isinstance(got[key], (bool, np.bool_)):
+            raise CheckFailed(f"Exercise {ex}: {key!r} should be True or False, got {got[key]!r}. Hint: one "
+                              "True/False per question of the exercise.")
+    got = judge_first(ex, {key: bool(got[key]) for key in CAP_QUESTIONS})  # a prediction counts on its first answer
+    truth = cap_truth()
+    if any(got[key] != truth[key] for key in CAP_QUESTIONS):
+        raise CheckFailed(
+            f"Exercise {ex}: your prediction does not match the stored study. The check does not say which "
+            "answer is off, nor how many: reason again from the update rather than flipping answers. Hint: "
+            "with every weight at 0 and a reward of -1 per step, each update lowers the values of the pairs "
+            "an episode visited, while the pairs it never tried keep their 0. Ask what a greedy agent does "
+            "in the next episode, and whether that can go on without it ever finding the goal. Then write out "
+            "the target of the last pair before a cut: bootstrapped, -1 + q(s', a'); as terminal, -1 alone, "
+            "as if s' were the goal. Which is larger once q has fallen below 0, what does that do to where the "
+            "next episodes go, and how large is that error next to the optimism of the untried pairs? The "
+            "chapter's section on the 200-step cap measures all three (the episode at which half the runs "
+            "first reach the goal, and the greedy tests of the two capped variants): compare your reasoning "
+            "with it there.")
+    return passed(ex, "All three predictions match the stored study.")
