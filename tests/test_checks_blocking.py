@@ -261,6 +261,25 @@ CHEATS = {
                                                 fromlist=["heavy_pole_truth"]).heavy_pole_truth(),
     "paired_success_ci": _paired_cheat,
     "uncertain_length_choice": _length_cheat,
+    "point_mass_accelerations": lambda state, force, params: __import__(
+        "cartpole_course.checks.eom", fromlist=["point_mass_truth"]).point_mass_truth(state, force, params),
+    "relative_error_coefficient": lambda params: __import__(
+        "cartpole_course.checks.linearisation",
+        fromlist=["taylor_error_coefficient"]).taylor_error_coefficient(params),
+    "predict_weight_scaling": lambda: __import__(
+        "cartpole_course.checks.lqr", fromlist=["weight_scaling_truth"]).weight_scaling_truth(),
+    "lyapunov_angles": lambda P, level: __import__(
+        "cartpole_course.checks.limits", fromlist=["ellipsoid_angles"]).ellipsoid_angles(P, level),
+    "differing_forces": lambda K, reference, force_limit: __import__(
+        "cartpole_course.checks.swingup",
+        fromlist=["differing_interval"]).differing_interval(K, reference, force_limit),
+    "predict_more_points": lambda: __import__(
+        "cartpole_course.checks.lqr_trees", fromlist=["more_points_truth"]).more_points_truth(),
+    "predict_cap": lambda: __import__("cartpole_course.checks.value_based", fromlist=["cap_truth"]).cap_truth(),
+    "switch_prediction": lambda: __import__("cartpole_course.checks.actor_critic",
+                                            fromlist=["switch_effects"]).switch_effects(),
+    "sweep_reward": lambda s, a, s2, memory: __import__(
+        "cartpole_course.checks.rewards", fromlist=["sweep_reference"]).sweep_reference(s, a, s2, memory),
     "optimal_baseline": lambda w, r_left, r_right: __import__(
         "cartpole_course.checks.rl", fromlist=["bandit_moments"]).bandit_moments(w, r_left, r_right)["b_star"],
     "baseline_helps": lambda: [r[0] < 1 for r in __import__(

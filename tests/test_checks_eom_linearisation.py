@@ -179,6 +179,47 @@ def wrong_entry_always_a43(A, B, state_ref, params):
     return "A", 3, 2
 
 
+def point_mass_accelerations(state, force, params):
+    s = np.asarray(state, dtype=float)
+    th, thd = s[..., 2], s[..., 3]
+    M = params.total_mass
+    zeta = (force + params.polemass_length * thd**2 * np.sin(th)) / M
+    thdd = (params.gravity * np.sin(th) - np.cos(th) * zeta) / (params.length * (1 - params.mass_pole * np.cos(th) ** 2 / M))
+    return zeta - params.polemass_length * thdd * np.cos(th) / M, thdd
+
+
+def point_mass_as_rod(state, force, params):  # the package's uniform rod: the 4/3 kept
+    d = derivatives(state, force, params)
+    return d[..., 1], d[..., 3]
+
+
+def point_mass_fixed_pivot(state, force, params):  # a pendulum on a fixed hinge: no recoil of the cart
+    return point_mass_accelerations(state, force, params)[0], params.gravity * np.sin(state[..., 2]) / params.length
+
+
+def point_mass_rod_x(state, force, params):  # right θ̈, the rod's ẍ
+    return point_mass_as_rod(state, force, params)[0], point_mass_accelerations(state, force, params)[1]
+
+
+def relative_error_coefficient(params):
+    mu = params.mass_pole / params.total_mass
+    return 1 / 6 + mu / (4 / 3 - mu)
+
+
+def coefficient_sin_only(params):
+    return 1 / 6
+
+
+def coefficient_wrong_sign(params):
+    mu = params.mass_pole / params.total_mass
+    return 1 / 6 - mu / (4 / 3 - mu)
+
+
+def coefficient_cos_not_squared(params):
+    mu = params.mass_pole / params.total_mass
+    return 1 / 6 + mu / (4 / 3 - mu) / 2
+
+
 CASES_INTEXT = [
     (checks.point_mass_factor, "2.A", lambda: 1, [lambda: 4 / 3], ["rod"]),
     (checks.fall_time_prediction, "2.B", lambda: (dthetaddot_dtheta(CartPoleParams()) ** 0.5,
@@ -217,6 +258,10 @@ CASES = [
      ["energy"]),
     (checks.wrong_jacobian_entry, "3.5", wrong_jacobian_entry, [wrong_entry_one_based, wrong_entry_always_a43],
      ["entry"]),
+    (checks.point_mass_accelerations, "2.6", point_mass_accelerations,
+     [point_mass_as_rod, point_mass_fixed_pivot, point_mass_rod_x], ["Euler-Lagrange"]),
+    (checks.relative_error_coefficient, "3.6", relative_error_coefficient,
+     [coefficient_sin_only, coefficient_wrong_sign, coefficient_cos_not_squared], ["A_43 θ"]),
 ] + CASES_INTEXT
 IDS = [case[1] for case in CASES]
 
@@ -321,3 +366,43 @@ def test_corrupted_linearisations_have_one_wrong_entry():
 def test_one_based_indices_are_named():
     with pytest.raises(CheckFailed, match="0-based"):
         checks.wrong_jacobian_entry(wrong_entry_one_based)
+
+
+@pytest.mark.parametrize("wrong, fragment", [(point_mass_as_rod, "uniform rod's"),
+                                             (point_mass_fixed_pivot, "fixed hinge"),
+                                             (point_mass_rod_x, "this ẍ is the rod's")])
+def test_point_mass_mistakes_get_their_hint(wrong, fragment):
+    with pytest.raises(CheckFailed, match="Exercise 2.6") as info:
+        checks.point_mass_accelerations(wrong)
+    assert fragment in str(info.value)
+
+
+def test_point_mass_truth_is_the_rod_with_one_instead_of_four_thirds():
+    rng = np.random.default_rng(5)
+    states = rng.uniform(-3, 3, size=(50, 4))
+    for params in (CartPoleParams(), CartPoleParams(mass_pole=0.8, length=0.3)):
+        got = eom_checks.point_mass_truth(states, 1.5, params)
+        want = point_mass_accelerations(states, 1.5, params)
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("wrong, fragment", [(coefficient_sin_only, "sin θ alone"),
+                                             (coefficient_wrong_sign, "mind the sign"),
+                                             (coefficient_cos_not_squared, "not 1 − θ²/2")])
+def test_taylor_coefficient_mistakes_get_their_hint(wrong, fragment):
+    with pytest.raises(CheckFailed, match="Exercise 3.6") as info:
+        checks.relative_error_coefficient(wrong)
+    assert fragment in str(info.value)
+
+
+def test_taylor_coefficient_truth_matches_the_curve_near_upright():
+    # c θ² against the measured relative error of the linear model at a small angle (a statement of the exercise)
+    from cartpole_course import linearize
+
+    for params in (CartPoleParams(), CartPoleParams.blog(), CartPoleParams(mass_pole=1.2, mass_cart=0.4)):
+        theta = 0.01
+        state = np.array([0.0, 0.0, theta, 0.0])
+        nonlinear = derivatives(state, 0.0, params)[3]
+        linear = linearize(params, np.zeros(4))[1][3, 2] * theta
+        measured = abs(linear - nonlinear) / abs(nonlinear) / theta**2
+        np.testing.assert_allclose(measured, lin_checks.taylor_error_coefficient(params), rtol=1e-3)

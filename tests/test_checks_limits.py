@@ -116,6 +116,40 @@ def clamped_weights_not_a_pair():
     return np.eye(4)
 
 
+# Exercise 5.6: the angles of the region s^T P s <= c
+def angles_ok(P, level):
+    return math.sqrt(level / P[2, 2]), math.sqrt(level * np.linalg.inv(P)[2, 2])
+
+
+def angles_swapped(P, level):
+    return angles_ok(P, level)[::-1]
+
+
+def angles_no_sqrt(P, level):
+    return level / P[2, 2], level * np.linalg.inv(P)[2, 2]
+
+
+def angles_theta_dot_index(P, level):
+    return math.sqrt(level / P[3, 3]), math.sqrt(level * np.linalg.inv(P)[3, 3])
+
+
+def angles_widest_is_rest(P, level):
+    rest = angles_ok(P, level)[0]
+    return rest, rest
+
+
+def angles_longest_axis(P, level):
+    return angles_ok(P, level)[0], math.sqrt(level / np.linalg.eigvalsh(P)[0])
+
+
+def angles_divided_by_inverse(P, level):
+    return angles_ok(P, level)[0], math.sqrt(level / np.linalg.inv(P)[2, 2])
+
+
+def angles_degrees(P, level):
+    return tuple(math.degrees(a) for a in angles_ok(P, level))
+
+
 CASES = [
     ("clamp_policy", "5.1", clamp_ok,
      [(clamp_upper_only, "below -1"), (clamp_rescaled, "do not rescale"),
@@ -132,6 +166,10 @@ CASES = [
      [(clamped_weights_blog, "specification"), (clamped_weights_not_a_pair, "(Q, R)")]),
     ("lyapunov_angle", "5.A", lambda: limit_checks._lyapunov_reference(),
      [(lambda: math.degrees(limit_checks._lyapunov_reference()), "radians"), (lambda: 0.0926, "P[2, 2]")]),
+    ("lyapunov_angles", "5.6", angles_ok,
+     [(angles_swapped, "wrong order"), (angles_no_sqrt, "square root"), (angles_theta_dot_index, "index 3"),
+      (angles_widest_is_rest, "not the one at rest"), (angles_longest_axis, "longest semi-axis"),
+      (angles_divided_by_inverse, "multiplied by c"), (angles_degrees, "degrees")]),
 ]
 
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from checker_contract import checker_contract, stub  # noqa: F401
+from checker_contract import checker_contract, one_message_for_every_wrong_answer, stub  # noqa: F401
 
 from cartpole_course import checks
 from cartpole_course.checks import CheckFailed, NotAttempted
@@ -102,6 +102,10 @@ def _blog_margin():
     return margins.gain_interval(Ts, Ta, K, dt=params.dt)
 
 
+#: Exercise 4.6's answer, argued by hand (the test checks it against the checker's gains)
+WEIGHT_SCALING_ANSWER = (True, False, True, False, False, False, True)
+
+
 CASES = [
     ("scalar_riccati", "4.1", scalar_riccati_ok,
      [(scalar_riccati_cost_form, "wrong sign"), (scalar_riccati_wrong_gain, "opposite sign")]),
@@ -116,6 +120,8 @@ CASES = [
     ("uncontrollable_angle", "4.B", lambda: 90.0, [(lambda: 0.0, "cos θ"), (lambda: 45.0, "full")]),
     ("discrete_gain_margin", "4.C", lambda: _blog_margin()[1],
      [(lambda: _blog_margin()[0], "lower edge"), (lambda: 100.0, "spectral radius")]),
+    ("predict_weight_scaling", "4.6", lambda: list(WEIGHT_SCALING_ANSWER),
+     [(lambda: [True] * 7, "same positive number"), (lambda: [not v for v in WEIGHT_SCALING_ANSWER], "induction")]),
 ]
 
 
@@ -147,3 +153,36 @@ def test_bryson_first_guess_in_the_chapter_is_what_the_checker_measures():
     Q, R = lqr_design.bryson_weights([0.5, 1.0, 0.1, 1.0], 8.0)
     settle, peak, left = lqr_checks.evaluate_weights(Q, R)
     assert not left and settle > 0 and peak > 0
+
+
+def test_weight_scaling_truth_is_the_argument_and_far_from_rounding():
+    """The checker's gains agree with the induction argument, and "the same" is far from "different"."""
+    assert lqr_checks.weight_scaling_truth() == list(WEIGHT_SCALING_ANSWER)
+    Rs, Ra, I = lqr_checks._BLOG_RS, -np.eye(1), np.eye(4)
+    K = lqr_checks._scaling_gain(Rs, Ra, 0 * I)
+    assert np.abs(lqr_checks._scaling_gain(10 * Rs, 10 * Ra, 0 * I) - K).max() < 1e-12 * np.abs(K).max()
+    for Rs2, Ra2, V0, V0_ref in ((10 * Rs, Ra, 0 * I, 0 * I), (Rs - I, Ra - 1, 0 * I, 0 * I),
+                                 (-np.diag([10.0, 1.0, 10.0, 1.0]), -2 * np.eye(1), 0 * I, 0 * I),
+                                 (10 * Rs, 10 * Ra, -I, -I)):
+        K_ref = lqr_checks._scaling_gain(Rs, Ra, V0_ref)
+        assert np.abs(lqr_checks._scaling_gain(Rs2, Ra2, V0) - K_ref).max() > 1e-3 * np.abs(K_ref).max()
+
+
+def test_weight_scaling_has_one_message_for_every_wrong_answer():
+    truth = list(WEIGHT_SCALING_ANSWER)
+    wrongs = []
+    for flip in ([0], [5], [1, 4], [0, 2, 6], list(range(7))):
+        answer = list(truth)
+        for i in flip:
+            answer[i] = not answer[i]
+        wrongs.append(lambda a=answer: a)
+    one_message_for_every_wrong_answer(checks.predict_weight_scaling, "4.6", wrongs,
+                                       hidden=("True", "False", "10 Rs", "-10 I", "line"),
+                                       hidden_patterns=(r"\d+ of \d+", r"item \d", r"change \d"))
+
+
+def test_weight_scaling_wants_seven_booleans():
+    with pytest.raises(CheckFailed, match="7 booleans"):
+        checks.predict_weight_scaling(lambda: [1, 0, 1, 0, 0, 0, 1])
+    with pytest.raises(CheckFailed, match="7 booleans"):
+        checks.predict_weight_scaling(lambda: [True] * 6)

@@ -117,6 +117,19 @@ def predict_tree_inverted():
     return [not v for v in TRUTH]
 
 
+def predict_more_points_ok():
+    # measurement 1: near points change nothing; 2 and 3: far points' gains aim elsewhere and are never tested
+    return "shrinks"
+
+
+def predict_more_points_grows():
+    return "grows"
+
+
+def predict_more_points_same():
+    return "about the same"
+
+
 CASES = [
     ("tvlqr_step", "7.1", tvlqr_step_ok,
      [(tvlqr_step_python_control_sign, "wrong sign"), (tvlqr_step_divide_by_R, "R + B^T S' B"),
@@ -128,6 +141,8 @@ CASES = [
       (shrink_levels_in_place, "changed its input")]),
     ("predict_tree", "7.4", predict_tree_ok,
      [(predict_tree_inverted, "at least 5 of the 6 must be right"), (predict_tree_two_wrong, "does not say which")]),
+    ("predict_more_points", "7.5", predict_more_points_ok,
+     [(predict_more_points_grows, "does not say more"), (predict_more_points_same, "measurement 2")]),
 ]
 
 globals().update(checker_contract(tree_checks, CASES))
@@ -169,3 +184,24 @@ def test_one_wrong_start_still_passes(capsys):
     """The exercise allows one of the six wrong; the pass (and only the pass) then names it."""
     checks.predict_tree(_flipped(1))
     assert capsys.readouterr().out.startswith("✓ Exercise 7.4 passed. state 2 was wrong")
+
+
+def test_more_points_case_is_well_conditioned():
+    """Exercise 7.5's truth is far from its thresholds: the spread points keep under half the origin's basin."""
+    base, spread = tree_checks.more_points_shares()
+    assert base > 0.03 and spread < 0.5 * base
+    assert tree_checks.more_points_truth() == "shrinks"
+
+
+def test_a_wrong_more_points_prediction_does_not_give_the_truth_away():
+    """Either wrong label, in any case, gets the same message: no label, no share (issue 28)."""
+    message = one_message_for_every_wrong_answer(
+        checks.predict_more_points, "7.5",
+        [predict_more_points_grows, predict_more_points_same, lambda: "Grows", lambda: " about the same "],
+        hidden=["shrinks", "about the same", "grows", "%"], hidden_patterns=[r"\b\d+ of (the )?\d+\b"])
+    assert "measurement 1" in message
+
+
+def test_more_points_answer_must_be_a_label():
+    with pytest.raises(CheckFailed, match="should be one of"):
+        checks.predict_more_points(lambda: True)

@@ -165,6 +165,39 @@ CASES = [
 CASES.append(("collocated_force", "6.6", collocated_ok,
               [(collocated_point_cart, "pole pushes back"), (collocated_no_centrifugal, "centrifugal")]))
 
+
+# Exercise 6.7: where the 13th reference's clipped force differs from controller 2's
+def differing_ok(K, reference, force_limit):
+    d = float(np.dot(K, reference))
+    return min(-force_limit, d - force_limit), max(force_limit, d + force_limit)
+
+
+def differing_unshifted(K, reference, force_limit):
+    return -force_limit, force_limit
+
+
+def differing_wrong_sign(K, reference, force_limit):
+    return differing_ok(K, -np.asarray(reference), force_limit)
+
+
+def differing_new_only(K, reference, force_limit):
+    d = float(np.dot(K, reference))
+    return d - force_limit, d + force_limit
+
+
+def differing_reversed(K, reference, force_limit):
+    return differing_ok(K, reference, force_limit)[::-1]
+
+
+def differing_unlimited(K, reference, force_limit):
+    return -np.inf, np.inf
+
+
+CASES.append(("differing_forces", "6.7", differing_ok,
+              [(differing_unshifted, "not saturated"), (differing_wrong_sign, "wrong sign"),
+               (differing_new_only, "opposite sides"), (differing_reversed, "lo < hi"),
+               (differing_unlimited, "finite")]))
+
 globals().update(checker_contract(swingup_checks, CASES))
 
 

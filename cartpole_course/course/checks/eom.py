@@ -31,6 +31,7 @@ __all__ = [
     "point_mass_factor",
     "fall_time_prediction",
     "integrator_ranking",
+    "point_mass_accelerations",
 ]
 
 INTEGRATOR_NAMES = ("euler", "semi-implicit", "rk4")
@@ -337,3 +338,98 @@ def integrator_ranking(answer) -> None:
     if names != expected:
         raise CheckFailed(f"Exercise {ex}: the ranking {names} is not right. Hint: {hint}")
     return passed(ex, "Over five minutes: " + ", ".join(f"{n} {drift[n][1]:.1e} J" for n in expected) + ".")
+
+
+# --------------------------------------------------------------------- 2.6 (in-text Exercise 2.A, graded)
+@functools.lru_cache(maxsize=None)
+def _point_mass_equations():
+    """(x_ddot, theta_ddot) of a cart carrying a point mass m_p at distance ℓ on a massless rod, derived now.
+
+    The Lagrangian is the package's with the pole's rotation about its own centre left out
+    (a point has no such rotation); the Euler-Lagrange equations are solved by sympy.
+    """
+    x_dd, th_dd = sp.symbols("x_ddot theta_ddot", real=True)
+    L = sym.cart_kinetic_energy() + sym.pole_translational_kinetic_energy() - sym.potential_energy()
+    q, q_dot, q_ddot = (sym.x, sym.theta), (sym.x_dot, sym.theta_dot), (x_dd, th_dd)
+
+    def d_dt(expr):
+        return sum(expr.diff(a) * b for a, b in zip(q + q_dot, q_dot + q_ddot))
+
+    equations = [d_dt(L.diff(v)) - L.diff(c) - force for c, v, force in zip(q, q_dot, (sym.F, 0))]
+    solution = sp.solve(equations, q_ddot, dict=True)[0]
+    return tuple(sym.as_numpy_function(sp.simplify(solution[a])) for a in q_ddot)
+
+
+def point_mass_truth(state, force, params):
+    """``(x_ddot, theta_ddot)`` (m/s², rad/s²) of the point-mass cart-pole: the checker's own answer to 2.6."""
+    return tuple(np.broadcast_to(f(state, force, params), np.shape(state)[:-1]).astype(float)
+                 for f in _point_mass_equations())
+
+
+def _rod_accelerations(state, force, params):
+    d = derivatives(state, force, params)
+    return d[..., 1], d[..., 3]
+
+
+def _fixed_pivot_theta_ddot(state, force, params):
+    return params.gravity * np.sin(np.asarray(state)[..., 2]) / params.length
+
+
+@answers("cartpole_course.checks.eom.point_mass_truth")  # the package models only the rod
+def point_mass_accelerations(fn) -> None:
+    """Check ``fn(state, force, params) -> (x_ddot, theta_ddot)`` for a point-mass pole (Exercise 2.6).
+
+    The pole's mass ``params.mass_pole`` sits in a point at ``params.length`` from
+    the hinge, on a massless rod. Compared with the checker's own derivation
+    (:func:`point_mass_truth`, solved by sympy at check time) at one state and a
+    batch of 300 for each of three parameter sets, to a relative tolerance of 1e-9.
+    """
+    ex = "2.6"
+    hint = ("Write the Lagrangian again: the cart's ½ m_c ẋ², the point's ½ m_p |v|² with the point at "
+            "(x + ℓ sin θ, ℓ cos θ), minus m_p g ℓ cos θ. There is no ½ I_cm θ̇² term, because a point has "
+            "no rotation about itself. Solve the two Euler-Lagrange equations for ẍ and θ̈, or follow what "
+            "changes in Gymnasium's closed form when the moment of inertia about the hinge changes.")
+    rng = np.random.default_rng(26)
+    for params, name in ((CartPoleParams(), "Gymnasium's parameters"),
+                         (CartPoleParams.blog(), "the blog's parameters (ℓ = 1)"),
+                         (CartPoleParams(mass_pole=0.8, mass_cart=0.6, gravity=3.7, length=0.3),
+                          "m_c = 0.6, m_p = 0.8, g = 3.7, ℓ = 0.3")):
+        single = _random_states(rng, 1)[0], float(rng.uniform(-10.0, 10.0))
+        batch = _random_states(rng, 300), rng.uniform(-10.0, 10.0, size=300)
+        for (state, force), what in ((single, f"at state {np.round(single[0], 3)}, force {single[1]:.3f}"),
+                                     (batch, "for a batch of shape (300, 4)")):
+            got = call_student(fn, state.copy(), np.copy(force), params, exercise=ex)
+            if not isinstance(got, (tuple, list)) or len(got) != 2:
+                raise CheckFailed(f"Exercise {ex}: expected a pair (x_ddot, theta_ddot), got "
+                                  f"{type(got).__name__}. Hint: end with `return x_ddot, theta_ddot`.")
+            x_dd, th_dd = point_mass_truth(state, force, params)
+            rod_x_dd, rod_th_dd = _rod_accelerations(state, force, params)
+            try:
+                got_th = np.broadcast_to(np.asarray(got[1], dtype=float), th_dd.shape)
+            except (TypeError, ValueError):
+                got_th = None  # compare_arrays names the shape or type
+            if got_th is not None and not np.allclose(got_th, th_dd, rtol=1e-9, atol=1e-12):
+                if np.allclose(got_th, rod_th_dd, rtol=1e-9, atol=1e-12):
+                    extra = ("this θ̈ is the uniform rod's: its 4/3 is the rod's moment of inertia about the "
+                             "hinge in units of m_p ℓ², and a point mass has a different one. ")
+                elif np.allclose(got_th, _fixed_pivot_theta_ddot(state, force, params), rtol=1e-9, atol=1e-12):
+                    extra = ("this θ̈ is a pendulum on a fixed hinge: the cart recoils when the pole swings and "
+                             "is pushed by F, so ẍ enters the θ equation. ")
+                else:
+                    extra = ""
+                compare_arrays(got[1], th_dd, exercise=ex, what=f"θ̈ {what} with {name}", hint=extra + hint,
+                               rtol=1e-9, atol=1e-12)
+            compare_arrays(got[1], th_dd, exercise=ex, what=f"θ̈ {what} with {name}", hint=hint,
+                           rtol=1e-9, atol=1e-12)
+            x_hint = ("θ̈ is right. ẍ follows from the Euler-Lagrange equation of x, (m_c + m_p) ẍ + m_p ℓ (θ̈ cos θ − θ̇² sin θ) = F; "
+                      "put your θ̈ into it.")
+            try:
+                rod_x = np.allclose(np.asarray(got[0], dtype=float), rod_x_dd, rtol=1e-9, atol=1e-12)
+            except (TypeError, ValueError):
+                rod_x = False
+            if rod_x:
+                x_hint = "this ẍ is the rod's: it uses the rod's θ̈, not yours. " + x_hint
+            compare_arrays(got[0], x_dd, exercise=ex, what=f"ẍ {what} with {name}", hint=x_hint,
+                           rtol=1e-9, atol=1e-12)
+    return passed(ex, "Your point-mass accelerations match the checker's derivation at 903 states and 3 parameter "
+                      "sets.")

@@ -26,7 +26,7 @@ from ._core import CheckFailed, call_student, compare_arrays, passed
 from ._block import answers
 
 __all__ = ["clamp_policy", "constrained_plan", "basin_success", "largest_recoverable_angle",
-           "tuned_clamped_weights", "lyapunov_angle"]
+           "tuned_clamped_weights", "lyapunov_angle", "lyapunov_angles"]
 
 _BLOG_RS = np.diag([-5.0, -1.0, -5.0, -1.0])
 _BLOG_RA = -1.0
@@ -332,3 +332,77 @@ def lyapunov_angle(answer) -> None:
                  traps=[(math.degrees(ref), "that looks like degrees: give the angle in radians. ")])
     return passed(ex, f"θ0 = {ref:.4f} rad: inside the static bound, as it must be (Ω_c is forward-invariant, "
                       "and from rest beyond that bound the pole keeps falling, out of Ω_c).")
+
+
+# --------------------------------------------------------------------- 5.6 (the in-text exercise 5.A, graded)
+def ellipsoid_angles(P, level) -> tuple[float, float]:
+    r"""Reference for Exercise 5.6: how far the region :math:`s^\top P s \le c` leans.
+
+    Returns ``(theta_rest, theta_widest)`` (rad): the largest :math:`|\theta|` at
+    rest (:math:`x = \dot x = \dot\theta = 0`), :math:`\sqrt{c / P_{33}}`, and
+    the largest :math:`|\theta|` anywhere in the region,
+    :math:`\sqrt{c\,(P^{-1})_{33}}` (maximise :math:`e_3^\top s` subject to
+    :math:`s^\top P s = c`).
+    """
+    P = np.asarray(P, dtype=float)
+    return math.sqrt(level / P[2, 2]), math.sqrt(level * np.linalg.inv(P)[2, 2])
+
+
+def _lyapunov_angle_cases():
+    """``(label, P, level)``: the chapter's P with a few levels, and random positive definite P (seeded)."""
+    import control
+
+    _, Ts, Ta, _ = blog_setup()
+    P_blog = np.asarray(control.dlqr(Ts, Ta, -_BLOG_RS, np.array([[-_BLOG_RA]]))[1])
+    rng = np.random.default_rng(56)
+    cases = [("the chapter's P with c = 1", P_blog, 1.0), ("the chapter's P with c = 0.3", P_blog, 0.3)]
+    for i in range(3):
+        M = rng.normal(size=(4, 4))
+        cases.append((f"a random positive definite P ({i + 1})", M @ M.T + 0.2 * np.eye(4),
+                      float(rng.uniform(0.05, 2.0))))
+    return cases
+
+
+@answers("cartpole_course.checks.limits.ellipsoid_angles")  # the package has no function that returns these angles
+def lyapunov_angles(fn) -> None:
+    """Check ``fn(P, level) -> (theta_rest, theta_widest)`` against :func:`ellipsoid_angles`, to 1e-8."""
+    ex = "5.6"
+    hint = ("at rest only theta is non-zero, so s^T P s = P[2, 2] theta^2 <= c. Away from rest the other "
+            "components may be non-zero too: maximise theta = e_3^T s subject to s^T P s = c (a Lagrange "
+            "multiplier, or the substitution s = P^(-1/2) u), which gives theta_max^2 = c (P^-1)[2, 2]. "
+            "Index 2 is theta (the third component), in radians.")
+    cases = _lyapunov_angle_cases()
+    for label, P, level in cases:
+        got = call_student(fn, P.copy(), level, exercise=ex)
+        try:
+            g = np.asarray(got, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            g = None
+        if g is None or g.size != 2:
+            raise CheckFailed(f"Exercise {ex}: return two angles (theta_rest, theta_widest) in rad, got {got!r}. "
+                              f"Hint: {hint}")
+        rest, widest = ellipsoid_angles(P, level)
+        inv = np.linalg.inv(P)
+        this_hint = hint
+        close = lambda a, b: abs(a - b) <= 1e-8 * max(1.0, abs(b))  # noqa: E731
+        if close(g[0], widest) and close(g[1], rest):
+            this_hint = "the two angles are in the wrong order: first theta at rest, then the widest."
+        elif close(g[0], level / P[2, 2]) or close(g[1], level * inv[2, 2]):
+            this_hint = _then("V is quadratic in theta: take the square root.", hint)
+        elif close(g[0], math.sqrt(level / P[3, 3])) or close(g[1], math.sqrt(level * inv[3, 3])):
+            this_hint = _then("you used index 3, which is theta_dot.", hint)
+        elif close(g[0], math.degrees(rest)):
+            this_hint = "that looks like degrees: give the angles in radians."
+        elif close(g[0], rest) and close(g[1], rest):
+            this_hint = _then("the widest angle is not the one at rest: leaning further is possible while the "
+                              "cart or the pole moves, because P couples theta with the other components.", hint)
+        elif close(g[0], rest) and close(g[1], math.sqrt(level / np.linalg.eigvalsh(P)[0])):
+            this_hint = _then("sqrt(c / lambda_min(P)) is the longest semi-axis of the ellipsoid, which points "
+                              "in a mix of all four components; you need how far the ellipsoid reaches along "
+                              "theta alone.", hint)
+        elif close(g[0], rest) and close(g[1], math.sqrt(level / inv[2, 2])):
+            this_hint = _then("the widest angle uses the inverse of P, multiplied by c, not divided.", hint)
+        compare_arrays(g, [rest, widest], exercise=ex, what=f"(theta_rest, theta_widest) for {label}",
+                       hint=this_hint, rtol=1e-8, atol=1e-12)
+    return passed(ex, f"Your angles match sqrt(c / P[2, 2]) and sqrt(c (P^-1)[2, 2]) on {len(cases)} ellipsoids. The "
+                      "widest is never smaller than the one at rest.")

@@ -9,11 +9,15 @@ raises :class:`CheckFailed` with what was expected, what came back and a hint.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
+import sympy as sp
 
 from ...system.linearization import linearize
 from ...control.lqr import augment_affine, discretize_euler, discretize_zoh
 from ...params import CartPoleParams
+from ...system import symbolic as sym
 from ...system.physics import derivatives
 from ._answers import answer_number, answer_numbers, expect_close
 from ._core import CheckFailed, call_student, compare_arrays, passed
@@ -27,6 +31,7 @@ __all__ = [
     "wrong_jacobian_entry",
     "wrapped_difference",
     "taylor_coefficient",
+    "relative_error_coefficient",
 ]
 
 #: The blog's example reference state (seed 000, "Cart Pole with Actuator Limits").
@@ -248,4 +253,48 @@ def taylor_coefficient(answer) -> None:
     c = 1 / 6 + mu / (4 / 3 - mu)
     expect_close(got, c, ex, "c", hint,
                  traps=[(1 / 6, "1/6 comes from sin θ alone; the denominator's cos²θ adds to it. ")])
-    return passed(ex, f"c = 1/6 + μ/(4/3 − μ) = {c:.4f} for Gymnasium's cart-pole.")
+    return passed(ex, f"c = {c:.4f} for Gymnasium's cart-pole.")  # the formula is Exercise 3.6's answer
+
+
+# --------------------------------------------------------------------- 3.6 (in-text Exercise 3.B, graded)
+@functools.lru_cache(maxsize=None)
+def _taylor_coefficient_expr() -> sp.Expr:
+    """c(g, m_c, m_p, ℓ), with θ̈ / (A_43 θ) = 1 − c θ² + O(θ⁴) at rest and with no force, from sympy's series."""
+    theta = sym.theta
+    thdd = sym.gymnasium_closed_form()[1].subs({sym.theta_dot: 0, sym.F: 0})
+    a43 = sp.limit(thdd / theta, theta, 0)
+    ratio = sp.series(sp.simplify(thdd / (a43 * theta)), theta, 0, 4).removeO()
+    return sp.simplify(-ratio.coeff(theta, 2))
+
+
+def taylor_error_coefficient(params: CartPoleParams) -> float:
+    """c in "relative error of the linear θ̈ ≈ c θ²" for ``params``: the checker's own answer to 3.6."""
+    c = _taylor_coefficient_expr()
+    values = {sym.g: params.gravity, sym.m_c: params.mass_cart, sym.m_p: params.mass_pole, sym.ell: params.length}
+    return float(c.subs(values))
+
+
+@answers("cartpole_course.checks.linearisation.taylor_error_coefficient")
+def relative_error_coefficient(fn) -> None:
+    """Check ``fn(params) -> c`` with relative error of θ̈ ≈ c θ² near upright (Exercise 3.6).
+
+    Compared, for five parameter sets, with the coefficient the checker takes
+    from sympy's series of Gymnasium's θ̈ at check time, to a relative 1e-9.
+    """
+    ex = "3.6"
+    hint = ("At rest and with no force, θ̈ = g sin θ / (ℓ (4/3 − μ cos²θ)) with μ = m_p/(m_c + m_p). Expand "
+            "the numerator and the denominator to second order in θ, divide by the linear model's A_43 θ, and "
+            "read off the θ² term. Both corrections make the nonlinear θ̈ smaller than the linear one.")
+    for params, name in _param_sets():
+        got = answer_number(call_student(fn, params, exercise=ex), ex, f"c with {name}", hint)
+        c = taylor_error_coefficient(params)
+        mu = params.mass_pole / params.total_mass
+        sin_part, cos_part = 1 / 6, mu / (4 / 3 - mu)
+        expect_close(got, c, ex, f"c with {name}", hint, rtol=1e-9, traps=[
+            (sin_part, "1/6 is the curvature of sin θ alone; the denominator's cos²θ changes with θ too. "),
+            (cos_part, "that is the denominator's part alone; sin θ ≈ θ − θ³/6 adds its own. "),
+            (sin_part - cos_part, "mind the sign of the denominator's part: 4/3 − μ cos²θ grows away from "
+                                  "upright, so it makes θ̈ smaller, as sin θ < θ does. "),
+            (sin_part + cos_part / 2, "cos²θ ≈ 1 − θ² to second order (not 1 − θ²/2, which is cos θ). "),
+        ])
+    return passed(ex, "Your c matches the Taylor coefficient of θ̈ for 5 sets of parameters.")

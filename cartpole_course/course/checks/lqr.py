@@ -23,9 +23,10 @@ from ...system.simulate import linear_policy, simulate
 from ._answers import answer_number, expect_close
 from ._core import CheckFailed, call_student, compare_arrays, passed
 from ._block import answers
+from ._first import judge_first
 
 __all__ = ["scalar_riccati", "riccati_step", "finite_horizon", "tuned_weights", "uncontrollable_eigenvalues",
-           "uncontrollable_angle", "discrete_gain_margin"]
+           "uncontrollable_angle", "discrete_gain_margin", "predict_weight_scaling"]
 
 #: The specification of Exercise 4.4 (also printed by the checker).
 TUNING_SPEC = {
@@ -328,3 +329,73 @@ def discrete_gain_margin(answer) -> None:
                  traps=[(k_low, "that is the lower edge (a weaker motor); the question asks for a stronger one. ")])
     return passed(ex, f"The discrete loop stays stable up to k = {k_high:.4f}; the continuous LQR would "
                       "tolerate any k > 1/2.")
+
+
+# --------------------------------------------------------------------- 4.6 (in-text Exercise 4.A, graded)
+#: Exercise 4.6: the weights of the reference and of the seven variants, as
+#: (Rs factor or matrix, Ra factor or value, V_0 of the reference, V_0 of the variant). The reference is the
+#: blog's Rs = -diag(5, 1, 5, 1), Ra = -1 on the blog's upright Euler model, with SCALING_HORIZON steps to go.
+SCALING_HORIZON = 10
+SCALING_VARIANTS = (
+    ("10 Rs", "10 Ra", "0", "0"),
+    ("10 Rs", "Ra", "0", "0"),
+    ("Rs / 1000", "Ra / 1000", "0", "0"),
+    ("Rs - I", "Ra - 1", "0", "0"),
+    ("-diag(10, 1, 10, 1)", "-2", "0", "0"),
+    ("10 Rs", "10 Ra", "-I", "-I"),
+    ("10 Rs", "10 Ra", "-I", "-10 I"),
+)
+
+
+def _scaling_gain(Rs, Ra, V0):
+    Ts, Ta = _lqr.upright_discrete_system(CartPoleParams.blog())
+    V, K = np.asarray(V0, dtype=float), None
+    for _ in range(SCALING_HORIZON):
+        K, V = _lqr.riccati_step(V, Ts, Ta, Rs, Ra)
+    return K
+
+
+def weight_scaling_truth() -> list[bool]:
+    """Exercise 4.6's truth, computed now: does each variant of SCALING_VARIANTS give the reference's gain?
+
+    "The same" means equal to a relative 1e-9 (rounding); the variants that differ do so by far more.
+    """
+    Rs, Ra, I = _BLOG_RS, -np.eye(1), np.eye(4)
+    rs = {"10 Rs": 10 * Rs, "Rs": Rs, "Rs / 1000": Rs / 1000, "Rs - I": Rs - I,
+          "-diag(10, 1, 10, 1)": -np.diag([10.0, 1.0, 10.0, 1.0])}
+    ra = {"10 Ra": 10 * Ra, "Ra": Ra, "Ra / 1000": Ra / 1000, "Ra - 1": Ra - 1, "-2": -2 * np.eye(1)}
+    v0 = {"0": 0 * I, "-I": -I, "-10 I": -10 * I}
+    out = []
+    for rs_name, ra_name, v_ref, v_var in SCALING_VARIANTS:
+        K_ref = _scaling_gain(Rs, Ra, v0[v_ref])
+        K_var = _scaling_gain(rs[rs_name], ra[ra_name], v0[v_var])
+        out.append(bool(np.allclose(K_var, K_ref, rtol=1e-9, atol=0.0)))
+    return out
+
+
+@answers("cartpole_course.checks.lqr.weight_scaling_truth")  # a prediction; the checker's gains are the answer
+def predict_weight_scaling(fn) -> None:
+    """Check ``fn() -> 7 booleans``: which weight changes leave the gain K_h unchanged (Exercise 4.6)."""
+    ex = "4.6"
+    n = len(SCALING_VARIANTS)
+    got = call_student(fn, exercise=ex)
+    try:
+        items = list(got)
+    except TypeError:
+        items = None
+    if items is None or len(items) != n or not all(isinstance(v, (bool, np.bool_)) for v in items):
+        raise CheckFailed(f"Exercise {ex}: return a list of {n} booleans (True or False), one per change, in "
+                          f"the order given; got {got!r}. Hint: True means the gain stays the same.")
+    pred = [bool(v) for v in judge_first(ex, [bool(v) for v in items])]  # a prediction counts on its first answer
+    if pred != weight_scaling_truth():
+        raise CheckFailed(
+            f"Exercise {ex}: your predictions do not all match the gains the Riccati recursion gives. The check "
+            "does not say which, nor how many: redo the argument rather than flipping answers. Hint: follow "
+            "the recursion by induction. If V_{h-1} is multiplied by c, then T_a' V T_a + R_a and T_a' V T_s "
+            "are both multiplied by c when R_a is, and K_h, a product of the inverse of one with the other, "
+            "does not change; V_h is then multiplied by c when R_s is. So the gain survives a change exactly "
+            "when every matrix that enters the recursion, R_s, R_a and the starting V_0, is multiplied by one "
+            "and the same positive number. Check each change for that: a shift is not a product, a matrix may "
+            "be a multiple of another entry by entry or not, and the start of the recursion counts too.")
+    passed(ex, f"The gain with {SCALING_HORIZON} steps to go is unchanged exactly when R_s, R_a and V_0 are "
+               "scaled together: a printed gain gives the weights up to one common factor, never more.")

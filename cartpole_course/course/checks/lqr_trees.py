@@ -22,7 +22,7 @@ from ._block import answers
 from ._core import CheckFailed, call_student, compare_arrays, passed
 from ._first import judge_first
 
-__all__ = ["tvlqr_step", "select_node", "shrink_levels", "predict_tree"]
+__all__ = ["tvlqr_step", "select_node", "shrink_levels", "predict_tree", "predict_more_points"]
 
 #: Exercise 7.4: the six starts [x, x_dot, theta, theta_dot] whose outcome the student predicts.
 PREDICTION_STATES = np.array([
@@ -259,3 +259,75 @@ def predict_tree(fn) -> None:
             "tree's 10 s basin map in 'How much of the grid does the tree bring up?'.")
     detail = "all right" if wrong.size == 0 else f"state {int(wrong[0]) + 1} was wrong"
     passed(ex, f"{detail}; the tree brings up states {[int(i) + 1 for i in np.flatnonzero(truth)]}.")
+
+
+# --------------------------------------------------------------------- 7.5 (the in-text exercise 7.A, graded)
+#: Exercise 7.5: report 003's variant with many control points spread over its whole grid (rad/s reading),
+#: against the origin's gain alone, on a coarse copy of the chapter's grid. "grows"/"shrinks" means that the share
+#: of grid states whose (theta, theta_dot) comes within eps of the origin changes by more than ``threshold`` of
+#: itself (a quarter). Measured on one machine (not used by the check): 25 of the 441 states with the origin
+#: alone, 5 with the spread points; other seeds of the points give 1 to 14.
+MORE_POINTS_CASE = {"n_points": 200, "seed": 1, "theta": (-np.pi / 2, np.pi / 2), "theta_dot": (-100.0, 100.0),
+                    "grid": 21, "steps": 500, "eps": 0.01, "threshold": 0.25}
+MORE_POINTS_LABELS = ("grows", "about the same", "shrinks")
+_MORE_POINTS = {}
+
+
+def more_points_shares() -> tuple[float, float]:
+    """``(share with the origin's gain alone, share with the spread points)`` of Exercise 7.5, simulated."""
+    if "shares" not in _MORE_POINTS:
+        from ...lqr_trees.variant import NearestPointPolicy, control_points, convergence_step, point_gains
+
+        c = MORE_POINTS_CASE
+        params = CartPoleParams(x_threshold=1e6)     # the variant's unbounded track, Gymnasium's robot
+        th, om = np.linspace(*c["theta"], c["grid"]), np.linspace(*c["theta_dot"], c["grid"])
+        T, O = np.meshgrid(th, om, indexing="ij")
+        s0 = np.stack([0 * T, 0 * T, T, O], axis=-1)
+        pts = control_points(c["n_points"], c["seed"], c["theta"], c["theta_dot"])   # the origin first
+        gains = point_gains(params, pts)
+        shares = []
+        for p, k in ((pts[:1], gains[:1]), (pts, gains)):
+            with np.errstate(over="ignore", invalid="ignore"):
+                roll = simulate(NearestPointPolicy(p, k), s0, c["steps"], params)
+                shares.append(float(np.mean(convergence_step(roll.states, c["eps"], components=(2, 3)) >= 0)))
+        _MORE_POINTS["shares"] = tuple(shares)
+    return _MORE_POINTS["shares"]
+
+
+def more_points_truth() -> str:
+    """The label of Exercise 7.5: "grows", "about the same" or "shrinks" (see :data:`MORE_POINTS_CASE`)."""
+    base, spread = more_points_shares()
+    limit = MORE_POINTS_CASE["threshold"] * base
+    return "grows" if spread > base + limit else "shrinks" if spread < base - limit else "about the same"
+
+
+# a prediction from the chapter's measurements: block what would simulate it instead
+@answers("cartpole_course.checks.lqr_trees.more_points_truth", "cartpole_course.checks.lqr_trees.more_points_shares",
+         "cartpole_course.lqr_trees_variant.NearestPointPolicy.__call__",
+         "cartpole_course.lqr_trees_variant.convergence_step")
+def predict_more_points(fn) -> None:
+    """Check ``fn() -> label``: what spreading report 003's control points over its grid does to its basin.
+
+    Every wrong label gets the same message, which names neither the right
+    label nor the measured shares.
+    """
+    from ._answers import answer_word
+
+    ex = "7.5"
+    got = answer_word(fn, ex, MORE_POINTS_LABELS, "your prediction",
+                      f"return one of {list(MORE_POINTS_LABELS)}, as a string.")
+    first = str(judge_first(ex, got))   # a prediction counts on its first answer
+    truth = more_points_truth()
+    if first != truth:
+        raise CheckFailed(
+            f"Exercise {ex}: your prediction does not match what the simulation of the variant finds. The check "
+            "does not say more: reason from the chapter's measurements rather than trying another label. Hint: "
+            "sort the new points into two kinds. For a point near the origin, how different is its gain from the "
+            "origin's (measurement 1)? For a point far out, what state does its controller drive the robot "
+            "towards when its gain is applied to the state itself (measurement 2), and did anything check that "
+            "it hands the state on to a controller that reaches the goal (measurement 3)? Then compare with what "
+            "the chapter measured for its near and wide sets, which already differ in spread.")
+    base, spread = more_points_shares()
+    passed(ex, f"With the origin's gain alone {100 * base:.1f} % of the {MORE_POINTS_CASE['grid']}² grid states "
+               f"come within eps in (theta, theta_dot), with {MORE_POINTS_CASE['n_points']} spread points "
+               f"{100 * spread:.1f} %: {truth}.")

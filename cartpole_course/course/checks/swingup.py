@@ -29,7 +29,7 @@ from ._core import CheckFailed, call_student, compare_arrays, passed
 from ._block import answers
 
 __all__ = ["search_reward", "pole_energy", "affine_gain", "tuned_energy_gains", "swing_up_time",
-           "collocated_force"]
+           "collocated_force", "differing_forces"]
 # reference_swing_up_time is public in this module (the tests call it) but not a checker of a notebook
 
 #: The specification of Exercise 6.4 (also printed by the checker).
@@ -399,3 +399,82 @@ def collocated_force(fn) -> None:
         compare_arrays(achieved, u, exercise=ex, what=f"the cart acceleration your forces give ({name})",
                        hint=hint, rtol=1e-8, atol=1e-8)
     return passed(ex, "Your forces make ẍ = u exactly on 1500 random states: the cart is now a double integrator.")
+
+
+# --------------------------------------------------------------------- 6.7 (the in-text exercise 6.A, graded)
+def differing_interval(K, reference, force_limit) -> tuple[float, float]:
+    r"""Reference for Exercise 6.7: where two clipped controllers with the same gain differ.
+
+    Controller 2 applies :math:`\mathrm{clip}(u)` with :math:`u = K s`; a
+    controller with the same gain about ``reference`` applies
+    :math:`\mathrm{clip}(u - d)` with :math:`d = K s_r`. Both clip to the same
+    side when :math:`u \ge \max(F, F + d)` or :math:`u \le \min(-F, d - F)`, so
+    (for :math:`d \ne 0`) they differ exactly on the open interval
+    ``(min(-F, d - F), max(F, d + F))`` of :math:`u` (N).
+    """
+    d = float(np.asarray(K, dtype=float).reshape(4) @ np.asarray(reference, dtype=float).reshape(4))
+    F = float(force_limit)
+    return min(-F, d - F), max(F, d + F)
+
+
+def _interval_cases():
+    """``(label, K, reference, force_limit)``: the blog's upright gain with a few references, and a random gain."""
+    K_up = reference_gains(CartPoleParams.blog(), np.zeros((1, 4)))[0, :4]
+    rng = np.random.default_rng(67)
+    K_random = rng.normal(scale=[1.0, 2.0, 20.0, 5.0])
+    cases = [(K_up, [0.0, 1.0, 0.0, 0.0], 1.0), (K_up, [0.0, -1.0, 0.0, 0.0], 1.0), (K_up, [0.5, 0.0, 0.0, 0.0], 1.0),
+             (K_up, [0.0, 0.2, 0.0, 0.0], 2.5), (K_random, [0.3, -0.4, 0.0, 0.0], 1.5)]
+    out = []
+    for K, ref, F in cases:
+        gain = "the blog's upright gain" if K is K_up else "a random gain"
+        out.append((f"{gain}, reference {ref}, |F| <= {F:g} N", K, np.array(ref), F))
+    return out
+
+
+@answers("cartpole_course.checks.swingup.differing_interval")  # no package function computes this interval
+def differing_forces(fn) -> None:
+    """Check ``fn(K, reference, force_limit) -> (lo, hi)`` against :func:`differing_interval`, to 1e-9 N."""
+    ex = "6.7"
+    hint = ("write the new controller's force in terms of controller 2's unclipped force u = K s: "
+            "K (s - s_r) = u - d with d = K s_r, a constant. The clipped forces agree where both are "
+            "saturated on the same side: u >= F and u - d >= F, or u <= -F and u - d <= -F. Everywhere between, "
+            "they differ. Return (lo, hi) with lo < hi.")
+    cases = _interval_cases()
+    for label, K, ref, F in cases:
+        got = call_student(fn, K.copy(), ref.copy(), F, exercise=ex)
+        try:
+            g = np.asarray(got, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            g = None
+        if g is None or g.size != 2:
+            raise CheckFailed(f"Exercise {ex}: return two numbers (lo, hi) in N, got {got!r}. Hint: {hint}")
+        lo, hi = differing_interval(K, ref, F)
+        d = float(K @ ref)
+
+        def near(a, b):
+            return bool(np.allclose(g, [a, b], rtol=1e-9, atol=1e-9))
+
+        this_hint = hint
+        if not np.all(np.isfinite(g)):
+            this_hint = ("with a limit the forces agree wherever both controllers are saturated on the same "
+                         "side, so the interval is finite. " + hint)
+        elif near(hi, lo):
+            this_hint = "return the ends in the order (lo, hi), with lo < hi."
+        elif near(-F, F):
+            this_hint = ("(-F, F) is where controller 2 itself is not saturated. The new controller is "
+                         "saturated on a shifted interval, and the forces also differ where only one of "
+                         "the two is saturated. " + hint)
+        elif near(min(-F, -d - F), max(F, F - d)):
+            this_hint = ("the shift has the wrong sign: the new force is K (s - s_r) = u - K s_r, so it "
+                         "reaches +F only when u >= F + K s_r. " + hint)
+        elif near(d - F, d + F):
+            this_hint = ("(d - F, d + F) is where the new controller is not saturated; the forces also differ "
+                         "where only controller 2 is unsaturated, or where the two saturate on opposite "
+                         "sides. " + hint)
+        compare_arrays(g, [lo, hi], exercise=ex, what=f"the interval of u = K s (N) for {label}",
+                       hint=this_hint, rtol=1e-9, atol=1e-9)
+    label, K, ref, F = cases[0]
+    lo, hi = differing_interval(K, ref, F)
+    return passed(ex, f"For the blog's upright gain and the reference [0, 1, 0, 0] with |F| <= 1 N the two "
+                      f"controllers differ only while controller 2's unclipped force is in ({lo:.2f}, {hi:.2f}) N. "
+                      "Outside it they apply the same force, tie, and the tie goes to the lower index.")
