@@ -602,6 +602,7 @@ HANDOUT_RESULTS = {
     "lqr_trees": ("tree.npz",),                    # exercise 7.4, checks.predict_tree
     "sarsa_mountain_car": ("mountain_car.npz",),   # exercise 9.4, checks.read_cost_to_go
     "sarsa_report004": ("report004.npz",),         # exercise 9.5, checks.diagnose_report004
+    "sarsa_cap": ("cap.npz",),                     # exercise 9.6, checks.predict_cap
 }
 
 
