@@ -65,8 +65,13 @@ def test_stored_networks_load_with_numpy_alone(study):
                     keys.append(f"{group}/{i}/{p}")
                     assert data[keys[-1]].dtype == np.float32
         assert sorted(keys) == sorted(set(data.files) - {"header"})
-    migrated = load_results(study).summary["integrity"]["migrated"]
-    assert migrated["bit_exact"] is True and list(migrated["files"].values()) == [NETWORK_FILES[study]]
+    # written as .npz by its run, or migrated from an older run's torch file, bit for bit
+    integrity = load_results(study).summary["integrity"]
+    if "migrated" in integrity:
+        migrated = integrity["migrated"]
+        assert migrated["bit_exact"] is True and list(migrated["files"].values()) == [NETWORK_FILES[study]]
+    else:
+        assert NETWORK_FILES[study] in integrity["files"], f"{study}: its run did not record {NETWORK_FILES[study]}"
 
 
 @pytest.mark.parametrize("study", ["biased", "ac_blog"])

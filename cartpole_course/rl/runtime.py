@@ -44,7 +44,7 @@ def progress_bar(total, progress, desc):
     """
     if not progress_wanted(progress):
         return None
-    if "ipykernel" in sys.modules:
+    if _in_kernel():
         try:
             import ipywidgets  # noqa: F401
             from tqdm.notebook import tqdm
@@ -53,6 +53,17 @@ def progress_bar(total, progress, desc):
     else:
         from tqdm import tqdm
     return tqdm(total=total, desc=desc)
+
+
+def _in_kernel() -> bool:
+    """Whether this code runs in a Jupyter kernel (not merely in a process that imported ipykernel)."""
+    if "ipykernel" not in sys.modules:
+        return False
+    try:
+        from IPython import get_ipython
+    except ImportError:  # pragma: no cover
+        return False
+    return getattr(get_ipython(), "kernel", None) is not None
 
 
 @contextlib.contextmanager
