@@ -12,7 +12,9 @@ each chapter, two digests in ``tests/data/chapter_outputs.json``:
 * ``outputs``: SHA-256 of the chapter's outputs as nbval compares them:
   every text output (streams, ``text/*``, glued values, HTML, SVG, JSON),
   sanitised by ``tests/nbval_sanitize.cfg`` (addresses, timings, progress
-  bars, uuids), with PNG and JPEG left out as nbval leaves them out;
+  bars, uuids), with PNG and JPEG left out and the cells tagged
+  ``nbval-ignore-output`` skipped, as nbval leaves them out, and streams
+  coalesced per name as nbval coalesces them;
 * ``run``: which execution the record was taken from (the time jupyter-cache
   stored it). A build that still holds that very execution is not a second
   run, so it is rerun under nbval (as right after ``make record-outputs``).
@@ -44,6 +46,9 @@ SANITIZE = Path(__file__).resolve().parent / "nbval_sanitize.cfg"
 #: MIME types nbval does not compare (images) or whose value is random by design (widget model ids)
 SKIPPED_MIME = ("image/png", "image/jpeg", "application/vnd.jupyter.widget-view+json")
 
+#: Cell tags whose outputs nbval does not compare
+IGNORED_TAGS = {"nbval-ignore-output", "nbval-skip"}
+
 #: Set to 1 (``make test-all``) to rerun every chapter under nbval, whatever the record says.
 FORCE_VARIABLE = "CARTPOLE_COURSE_RERUN_CHAPTERS"
 
@@ -70,25 +75,37 @@ def _text(value) -> str:
 
 
 def outputs_digest(nb) -> str:
-    """SHA-256 of a notebook's compared outputs, cell by cell, sanitised."""
+    """SHA-256 of a notebook's compared outputs, cell by cell, sanitised.
+
+    Streams are coalesced per name, as nbval does (``coalesce_streams``): a
+    kernel sends printed text in chunks whose split, and whose place among the
+    displayed outputs, depend on timing. So each cell's digest takes the whole
+    text of each stream, then the displayed outputs in their order.
+    """
     rules = _sanitizers()
     h = hashlib.sha256()
     for i, cell in enumerate(nb.cells):
         if cell.get("cell_type") != "code":
             continue
         h.update(f"\0cell {i}\0".encode())
+        if IGNORED_TAGS & set(cell.get("metadata", {}).get("tags", [])):
+            continue  # nbval compares nothing of this cell's outputs (a timing table, say)
+        streams: dict[str, str] = {}
+        for out in cell.get("outputs", []):
+            if out.get("output_type") == "stream":
+                streams[out.get("name")] = streams.get(out.get("name"), "") + _text(out.get("text", ""))
+        for name in sorted(streams):
+            h.update(f"\0stream {name}\0{sanitize(streams[name], rules)}".encode())
         for out in cell.get("outputs", []):
             kind = out.get("output_type")
-            h.update(f"\0{kind}\0".encode())
-            if kind == "stream":
-                h.update(f"{out.get('name')}\0{sanitize(_text(out.get('text', '')), rules)}".encode())
-            elif kind in ("display_data", "execute_result"):
+            if kind in ("display_data", "execute_result"):
+                h.update(f"\0{kind}\0".encode())
                 for mime in sorted(out.get("data", {})):
                     if mime in SKIPPED_MIME:
                         continue
                     h.update(f"{mime}\0{sanitize(_text(out['data'][mime]), rules)}\0".encode())
             elif kind == "error":
-                h.update(f"{out.get('ename')}\0{sanitize(out.get('evalue', ''), rules)}".encode())
+                h.update(f"\0error\0{out.get('ename')}\0{sanitize(out.get('evalue', ''), rules)}".encode())
     return h.hexdigest()
 
 

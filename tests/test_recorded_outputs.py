@@ -41,6 +41,22 @@ def test_the_digest_sees_every_compared_difference(other):
     assert ro.outputs_digest(_nb(_stream("K = [1.0]\n"))) != ro.outputs_digest(_nb(other))
 
 
+def test_streams_are_coalesced_as_nbval_does():
+    """Printed text arrives in chunks whose split and place among the displays depend on timing."""
+    glue = _display({"application/papermill.record/text/plain": "0.25"})
+    one = ro.outputs_digest(_nb(_stream("a\nb\n"), glue))
+    assert one == ro.outputs_digest(_nb(_stream("a\n"), glue, _stream("b\n")))
+    assert one != ro.outputs_digest(_nb(_stream("a\n"), glue, _stream("c\n")))
+
+
+def test_a_cell_nbval_ignores_is_ignored():
+    a, b = _nb(_stream("took 0.08 s\n")), _nb(_stream("took 0.31 s here\n"))
+    assert ro.outputs_digest(a) != ro.outputs_digest(b)
+    for nb in (a, b):
+        nb.cells[1].metadata["tags"] = ["nbval-ignore-output"]
+    assert ro.outputs_digest(a) == ro.outputs_digest(b)
+
+
 def test_glued_values_are_compared():
     glue = {"application/papermill.record/text/plain": "0.25"}
     assert ro.outputs_digest(_nb(_display(glue))) != ro.outputs_digest(
