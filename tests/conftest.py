@@ -34,3 +34,14 @@ def _dlqr_gain(params: CartPoleParams) -> np.ndarray:
 def lqr_gain() -> np.ndarray:
     """An LQR gain, shape (4,), that balances the default cart-pole."""
     return _dlqr_gain(CartPoleParams())
+
+
+@pytest.fixture
+def blocking():
+    """The course's own answers blocked while the test runs (as in self-check and the grader), then as before."""
+    from cartpole_course.checks import _block
+
+    before = _block.blocking_enabled()
+    _block.set_blocking(True)
+    yield
+    _block.set_blocking(before)

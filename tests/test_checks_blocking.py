@@ -46,14 +46,6 @@ def all_checkers():
     return out
 
 
-@pytest.fixture
-def blocking():
-    before = _block.blocking_enabled()
-    _block.set_blocking(True)
-    yield
-    _block.set_blocking(before)
-
-
 # ---------------------------------------------------------------- the cheats
 def _scalar_riccati_cheat(a, b, r_s, r_a):
     V = np.zeros((1, 1))

@@ -30,14 +30,6 @@ from cartpole_course.checks import BLOCKED_MESSAGE, ReferenceBlocked, _block
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture
-def blocking():
-    before = _block.blocking_enabled()
-    _block.set_blocking(True)
-    yield
-    _block.set_blocking(before)
-
-
 # ------------------------------------------------------------------ the package's routes
 def _riccati_helper(V, Ts, Ta, Rs, Ra):  # Exercise 4.2 through the private helper
     from cartpole_course import lqr
